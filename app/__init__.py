@@ -1,0 +1,1 @@
+"""compliant-ds application: MuJoCo simulation, scenes, the viser server, recording and CLI."""

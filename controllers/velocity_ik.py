@@ -1,0 +1,250 @@
+"""Velocity-level inverse kinematics as a quadratic programme (thesis Eq. 4.5.2a-d, 4.5.3).
+
+The thesis writes the IK of N_R arms as
+
+    min_q̇  q̇ᵀ W q̇ / 2                                  (4.5.2a)
+    s.t.   J(q) q̇ = ξ̇^R                                  (4.5.2b)
+           θ̇⁻ <= q̇ <= θ̇⁺                                 (4.5.2c)
+           -∇Γ(q)ᵀ q̇ <= log(Γ(q) - 1)                     (4.5.2d)
+
+and says that the limits and the collision rows outrank the task. We keep the limits
+hard (a box on q̇) and penalise the task instead of forcing it, so the QP is always
+feasible; inequality rows such as (4.5.2d) are hard up to a slack that carries a much
+larger penalty than the task:
+
+    min  q̇ᵀ W q̇ / 2 + Σ_i |S_i (J_i q̇_i - ξ̇_i^R)|² / 2 + ρ |s|² / 2
+    s.t. θ̇⁻ <= q̇ <= θ̇⁺,  C q̇ - s <= u,  s >= 0.
+
+One arm is the case N_R = 1 without inequality rows; the centralized multi-arm IK stacks
+arms (block-diagonal J) and adds self-collision rows through `LinearInequalities`.
+The QP is solved by proxsuite's dense solver, kept between calls and warm-started from
+its previous solution.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+import proxsuite
+
+
+@dataclasses.dataclass(frozen=True)
+class JointLimits:
+    """Joint position limits (rad) and speed limits (rad/s) of one arm.
+
+    ``margin`` shrinks the position limits to the conservative bounds q⁻, q⁺ of Eq. 4.5.3.
+    """
+
+    q_min: np.ndarray
+    q_max: np.ndarray
+    qd_max: np.ndarray
+    margin: float = 0.02
+
+    def __post_init__(self) -> None:
+        q_min, q_max, qd_max = (np.asarray(a, dtype=float) for a in (self.q_min, self.q_max, self.qd_max))
+        if not (q_min.shape == q_max.shape == qd_max.shape) or q_min.ndim != 1:
+            raise ValueError("q_min, q_max and qd_max must be 1-D arrays of one length")
+        if not (np.all(np.isfinite(q_min)) and np.all(np.isfinite(q_max)) and np.all(np.isfinite(qd_max))):
+            raise ValueError("joint limits must be finite")
+        if np.any(q_max - q_min <= 2 * self.margin):
+            raise ValueError("every joint needs q_max - q_min > 2 * margin")
+        if np.any(qd_max <= 0):
+            raise ValueError("joint speed limits must be positive")
+        object.__setattr__(self, "q_min", q_min)
+        object.__setattr__(self, "q_max", q_max)
+        object.__setattr__(self, "qd_max", qd_max)
+
+    @property
+    def n(self) -> int:
+        return self.q_min.size
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Conservative lower position bound q⁻."""
+        return self.q_min + self.margin
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Conservative upper position bound q⁺."""
+        return self.q_max - self.margin
+
+    def minimum_intensify_coefficient(self) -> float:
+        """Xia and Wang's lower bound on μ: max_i (q̇_i⁺ - q̇_i⁻) / (q_i⁺ - q_i⁻)."""
+        return float(np.max(2 * self.qd_max / (self.upper - self.lower)))
+
+    @staticmethod
+    def stack(limits: Sequence[JointLimits]) -> JointLimits:
+        """The limits of several arms as one vector (for the centralized IK)."""
+        return JointLimits(
+            np.concatenate([lim.q_min for lim in limits]),
+            np.concatenate([lim.q_max for lim in limits]),
+            np.concatenate([lim.qd_max for lim in limits]),
+            margin=min(lim.margin for lim in limits),
+        )
+
+
+def joint_velocity_bounds(
+    q: np.ndarray, limits: JointLimits, mu: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 4.5.3: θ̇⁻ = max(μ(q⁻ - q), q̇⁻), θ̇⁺ = min(μ(q⁺ - q), q̇⁺).
+
+    Both bounds are also clipped into [q̇⁻, q̇⁺], so that a joint already beyond its
+    position limit is driven back at most at its speed limit and θ̇⁻ <= θ̇⁺ always holds.
+    With an explicit Euler step of length dt <= 1/μ the next joint position stays inside
+    [q⁻, q⁺] whenever the current one is.
+    """
+    lower = np.clip(mu * (limits.lower - q), -limits.qd_max, limits.qd_max)
+    upper = np.clip(mu * (limits.upper - q), -limits.qd_max, limits.qd_max)
+    return lower, upper
+
+
+@dataclasses.dataclass(frozen=True)
+class LinearInequalities:
+    """Rows C q̇ <= u, hard up to a heavily penalised slack (e.g. Eq. 4.5.2d)."""
+
+    C: np.ndarray
+    u: np.ndarray
+
+
+class IKSolution(NamedTuple):
+    """Result of one IK solve."""
+
+    qdot: np.ndarray
+    """Joint velocities within the limits' velocity bounds."""
+    task_error: float
+    """|J q̇ - ξ̇^R| of the weighted, stacked task (how much tracking was given up)."""
+    slack: np.ndarray
+    """Violation of each inequality row (zero when all rows hold)."""
+    iterations: int
+    solved: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class IKWeights:
+    """Weights of the QP: regularisation W = damping·I, task and slack penalties."""
+
+    damping: float = 1e-3
+    position: float = 1.0
+    orientation: float = 0.5
+    slack: float = 1e4
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"IK weight {field.name} must be finite and >= 0, got {value}")
+        if self.damping <= 0:
+            raise ValueError("IK damping must be > 0 so that the QP is strictly convex")
+
+
+class VelocityIK:
+    """The IK QP for one or several arms, solved by a warm-started proxsuite dense QP."""
+
+    def __init__(
+        self,
+        limits: Sequence[JointLimits],
+        task_dims: Sequence[int] | None = None,
+        n_inequalities: int = 0,
+        weights: IKWeights | None = None,
+        mu: float | None = None,
+        eps_abs: float = 1e-7,
+    ) -> None:
+        if not limits:
+            raise ValueError("VelocityIK needs the limits of at least one arm")
+        self.arm_limits = list(limits)
+        self.limits = JointLimits.stack(self.arm_limits)
+        self.task_dims = list(task_dims) if task_dims is not None else [6] * len(self.arm_limits)
+        if len(self.task_dims) != len(self.arm_limits) or any(d not in (3, 6) for d in self.task_dims):
+            raise ValueError("each arm's task must be 3-D (position) or 6-D (position+orientation)")
+        self.weights = weights or IKWeights()
+        self.mu = max(mu or 10.0, self.limits.minimum_intensify_coefficient())
+        self.n_q = self.limits.n
+        self.n_in = n_inequalities
+        n = self.n_q + self.n_in
+        self._qp = proxsuite.proxqp.dense.QP(n, 0, self.n_in, True)
+        self._qp.settings.eps_abs = eps_abs
+        self._qp.settings.eps_rel = 0.0
+        self._qp.settings.verbose = False
+        self._initialised = False
+        self._splits = np.cumsum([lim.n for lim in self.arm_limits])[:-1]
+
+    def _task_weights(self, dim: int) -> np.ndarray:
+        w = self.weights
+        return np.array([w.position] * 3 + [w.orientation] * (dim - 3))
+
+    def solve(
+        self,
+        q: np.ndarray,
+        jacobians: Sequence[np.ndarray],
+        twists: Sequence[np.ndarray],
+        inequalities: LinearInequalities | None = None,
+    ) -> IKSolution:
+        """Joint velocities that best realise each arm's task twist within the limits.
+
+        Args:
+            q: stacked joint positions of all arms, shape (n_q,).
+            jacobians: per arm, its (task_dim, n_i) Jacobian (linear rows first).
+            twists: per arm, its desired task velocity ξ̇^R (linear first), shape (task_dim,).
+            inequalities: rows C q̇ <= u (shape (n_inequalities, n_q)), if any were declared.
+        """
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.n_q,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be {self.n_q} finite joint positions")
+        if len(jacobians) != len(self.arm_limits) or len(twists) != len(self.arm_limits):
+            raise ValueError("give one Jacobian and one twist per arm")
+        H = self.weights.damping * np.eye(self.n_q + self.n_in)
+        g = np.zeros(self.n_q + self.n_in)
+        blocks = np.split(np.arange(self.n_q), self._splits)
+        residual_parts = []
+        for idx, J, xi, dim, lim in zip(
+            blocks, jacobians, twists, self.task_dims, self.arm_limits, strict=True
+        ):
+            J = np.asarray(J, dtype=float)
+            xi = np.asarray(xi, dtype=float)
+            if J.shape != (dim, lim.n) or xi.shape != (dim,):
+                raise ValueError(f"expected a ({dim}, {lim.n}) Jacobian and a ({dim},) twist")
+            if not (np.all(np.isfinite(J)) and np.all(np.isfinite(xi))):
+                raise ValueError("Jacobian and twist must be finite")
+            S2 = self._task_weights(dim) ** 2
+            H[np.ix_(idx, idx)] += J.T @ (S2[:, None] * J)
+            g[idx] -= J.T @ (S2 * xi)
+            residual_parts.append((idx, J, xi, np.sqrt(S2)))
+        lower, upper = joint_velocity_bounds(q, self.limits, self.mu)
+        l_box = np.concatenate([lower, np.zeros(self.n_in)])
+        u_box = np.concatenate([upper, np.full(self.n_in, 1e20)])
+        C = l = u = None
+        if self.n_in:
+            if inequalities is None:
+                raise ValueError(f"this IK was built with {self.n_in} inequality rows: pass them")
+            C_q = np.asarray(inequalities.C, dtype=float)
+            u_q = np.asarray(inequalities.u, dtype=float)
+            if C_q.shape != (self.n_in, self.n_q) or u_q.shape != (self.n_in,):
+                raise ValueError(f"inequalities must be ({self.n_in}, {self.n_q}) and ({self.n_in},)")
+            if not (np.all(np.isfinite(C_q)) and np.all(np.isfinite(u_q))):
+                raise ValueError("inequality rows must be finite")
+            H[self.n_q :, self.n_q :] += self.weights.slack * np.eye(self.n_in)
+            C = np.hstack([C_q, -np.eye(self.n_in)])
+            l = np.full(self.n_in, -1e20)
+            u = u_q
+        if self._initialised:
+            self._qp.update(H=H, g=g, C=C, l=l, u=u, l_box=l_box, u_box=u_box)
+        else:
+            self._qp.init(H, g, None, None, C, l, u, l_box, u_box)
+            self._qp.settings.initial_guess = (
+                proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            )
+            self._initialised = True
+        self._qp.solve()
+        x = np.asarray(self._qp.results.x, dtype=float)
+        solved = self._qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+        if not np.all(np.isfinite(x)):
+            x = np.zeros_like(x)
+            solved = False
+        # The solver meets the box to eps_abs; clip so the limits hold exactly.
+        qdot = np.clip(x[: self.n_q], lower, upper)
+        slack = np.maximum(x[self.n_q :], 0.0)
+        error = np.sqrt(sum(float(np.sum((s * (J @ qdot[i] - xi)) ** 2)) for i, J, xi, s in residual_parts))
+        return IKSolution(qdot, error, slack, int(self._qp.results.info.iter), bool(solved))

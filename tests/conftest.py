@@ -1,0 +1,39 @@
+"""Shared fixtures: compiled scenes and arms."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from app.robot import Arm
+from app.scene_builder import ArmPlacement, attach_arm, world_spec
+from app.simulation import Simulation
+
+
+def bare_arm(variant: str, tool: str = "none") -> tuple[mujoco.MjModel, mujoco.MjData, Arm]:
+    """One arm on the floor (base at the origin), compiled."""
+    spec = world_spec()
+    attach_arm(spec, ArmPlacement(prefix="a/", variant=variant, base_position=(0, 0, 0), tool=tool))
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return model, data, Arm(model, data, "a/")
+
+
+@pytest.fixture(params=["iiwa7", "iiwa14"])
+def arm_variant(request: pytest.FixtureRequest) -> str:
+    return request.param
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(1234)
+
+
+@pytest.fixture
+def reach_sim() -> Simulation:
+    from app.scene_builder import one_arm_with_hand
+
+    spec, placements = one_arm_with_hand()
+    return Simulation(spec, placements, seed=0)
