@@ -130,6 +130,8 @@ class IKWeights:
     position: float = 1.0
     orientation: float = 0.5
     slack: float = 1e4
+    posture: float = 1e-2
+    posture_gain: float = 1.0
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
@@ -181,6 +183,7 @@ class VelocityIK:
         jacobians: Sequence[np.ndarray],
         twists: Sequence[np.ndarray],
         inequalities: LinearInequalities | None = None,
+        rest_posture: np.ndarray | None = None,
     ) -> IKSolution:
         """Joint velocities that best realise each arm's task twist within the limits.
 
@@ -189,6 +192,8 @@ class VelocityIK:
             jacobians: per arm, its (task_dim, n_i) Jacobian (linear rows first).
             twists: per arm, its desired task velocity ξ̇^R (linear first), shape (task_dim,).
             inequalities: rows C q̇ <= u (shape (n_inequalities, n_q)), if any were declared.
+            rest_posture: if given, a weak secondary task q̇ = k (q_rest - q) that uses the
+                arms' redundancy to stay away from the joint limits.
         """
         q = np.asarray(q, dtype=float)
         if q.shape != (self.n_q,) or not np.all(np.isfinite(q)):
@@ -212,6 +217,10 @@ class VelocityIK:
             H[np.ix_(idx, idx)] += J.T @ (S2[:, None] * J)
             g[idx] -= J.T @ (S2 * xi)
             residual_parts.append((idx, J, xi, np.sqrt(S2)))
+        if rest_posture is not None:
+            w = self.weights.posture
+            H[: self.n_q, : self.n_q] += w * np.eye(self.n_q)
+            g[: self.n_q] -= w * self.weights.posture_gain * (np.asarray(rest_posture) - q)
         lower, upper = joint_velocity_bounds(q, self.limits, self.mu)
         l_box = np.concatenate([lower, np.zeros(self.n_in)])
         u_box = np.concatenate([upper, np.full(self.n_in, 1e20)])
@@ -231,13 +240,15 @@ class VelocityIK:
             u = u_q
         if self._initialised:
             self._qp.update(H=H, g=g, C=C, l=l, u=u, l_box=l_box, u_box=u_box)
+            self._qp.solve()
         else:
             self._qp.init(H, g, None, None, C, l, u, l_box, u_box)
+            self._qp.solve()
+            # Warm starts need a previous result: proxsuite crashes if asked for one earlier.
             self._qp.settings.initial_guess = (
                 proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             )
             self._initialised = True
-        self._qp.solve()
         x = np.asarray(self._qp.results.x, dtype=float)
         solved = self._qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
         if not np.all(np.isfinite(x)):
