@@ -26,15 +26,15 @@ MAX_SPRING_FORCE = 400.0
 class MouseSpring:
     """A spring from a point on a body to a target point, like MuJoCo's ctrl-drag.
 
-    The force is k·m·(target - p) - c·m·ṗ at the grab point p, scaled by the mass of
-    the subtree being pulled so light and heavy links feel alike.
+    The force at the grab point p is k (target - p) - c ṗ (N). The damping is capped for
+    light bodies (fingers) so that the explicit force stays stable at the physics step.
     """
 
     body_id: int
     local_point: np.ndarray
     target: np.ndarray
-    stiffness: float = 60.0
-    damping: float = 6.0
+    stiffness: float = 400.0
+    damping: float = 40.0
 
 
 Controller = Callable[["Simulation"], None]
@@ -141,7 +141,8 @@ class Simulation:
         # mj_objectVelocity gives [ω, v] at the body frame's origin.
         point_vel = vel[3:] + np.cross(vel[:3], p - d.xpos[s.body_id])
         mass = float(m.body_subtreemass[s.body_id])
-        force = mass * (s.stiffness * (s.target - p) - s.damping * point_vel)
+        damping = min(s.damping, 0.3 * mass / m.opt.timestep)
+        force = s.stiffness * (s.target - p) - damping * point_vel
         norm = float(np.linalg.norm(force))
         if norm > MAX_SPRING_FORCE:
             force *= MAX_SPRING_FORCE / norm

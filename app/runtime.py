@@ -1,0 +1,97 @@
+"""The physics loop's pacing: real time × speed, pause, single steps, real-time factor.
+
+Time is injected (``clock``), so pacing and pause logic are testable without a screen or
+a sleeping thread, in the style of dm_control's viewer runtime.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+SPEED_MIN = 0.25
+SPEED_MAX = 4.0
+
+
+def validate_speed(speed: float) -> float:
+    speed = float(speed)
+    if not (SPEED_MIN <= speed <= SPEED_MAX):
+        raise ValueError(f"speed must be between {SPEED_MIN}x and {SPEED_MAX}x, got {speed}")
+    return speed
+
+
+class Runtime:
+    """Advances a simulation in step with a clock.
+
+    Each `tick` runs as many control steps as the clock's elapsed time × speed allows,
+    catching up at most ``max_lag`` seconds of wall time (so a slow machine runs slower
+    than real time instead of spiralling), and measures the real-time factor.
+    """
+
+    def __init__(
+        self,
+        step: Callable[[], None],
+        dt: float,
+        clock: Callable[[], float] = time.monotonic,
+        max_lag: float = 0.1,
+    ) -> None:
+        self._step = step
+        self.dt = dt
+        self._clock = clock
+        self.max_lag = max_lag
+        self.speed = 1.0
+        self.paused = False
+        self._pending_steps = 0
+        self._budget = 0.0
+        self._last = clock()
+        self._window_start = self._last
+        self._window_sim = 0.0
+        self.realtime_factor = 0.0
+
+    def set_speed(self, speed: float) -> None:
+        self.speed = validate_speed(speed)
+
+    def play(self) -> None:
+        self.paused = False
+        self._last = self._clock()
+
+    def pause(self) -> None:
+        self.paused = True
+        self._budget = 0.0
+
+    def request_step(self) -> None:
+        """One control step at the next tick (pauses the simulation)."""
+        self.pause()
+        self._pending_steps += 1
+
+    def tick(self) -> int:
+        """Run the steps that are due; returns how many ran."""
+        now = self._clock()
+        elapsed = max(0.0, now - self._last)
+        self._last = now
+        steps = 0
+        if self.paused:
+            steps, self._pending_steps = self._pending_steps, 0
+        else:
+            self._budget = min(self._budget + min(elapsed, self.max_lag) * self.speed,
+                               self.max_lag * self.speed)
+            steps = int(self._budget / self.dt + 1e-9)
+            self._budget -= steps * self.dt
+        for _ in range(steps):
+            self._step()
+        self._measure(now, steps * self.dt)
+        return steps
+
+    def _measure(self, now: float, simulated: float) -> None:
+        self._window_sim += simulated
+        window = now - self._window_start
+        if window >= 0.5:
+            self.realtime_factor = self._window_sim / window
+            self._window_start = now
+            self._window_sim = 0.0
+
+    def time_to_next_step(self) -> float:
+        """Wall time until the next control step is due (for the loop's sleep)."""
+        if self.paused:
+            return 0.01
+        return max(0.0, (self.dt - self._budget) / self.speed)

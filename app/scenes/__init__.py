@@ -1,0 +1,8 @@
+"""The scenes the demo offers, by name. Later scenes register here."""
+
+from __future__ import annotations
+
+from app.scenes.base import Scene
+from app.scenes.reach import ReachScene
+
+SCENES: dict[str, type[Scene]] = {scene.name: scene for scene in (ReachScene,)}

@@ -1,0 +1,71 @@
+"""Pacing, pause and single steps of the physics loop, driven by an injected clock."""
+
+from __future__ import annotations
+
+import pytest
+
+from app.runtime import Runtime
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+@pytest.fixture
+def paced():
+    clock = FakeClock()
+    steps = []
+    runtime = Runtime(lambda: steps.append(clock.now), dt=0.002, clock=clock)
+    return clock, steps, runtime
+
+
+def test_real_time_runs_one_step_per_period(paced) -> None:
+    clock, steps, runtime = paced
+    for _ in range(100):
+        clock.now += 0.01
+        runtime.tick()
+    assert len(steps) == 500
+    assert runtime.realtime_factor == pytest.approx(1.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("speed", [0.25, 0.5, 2.0, 4.0])
+def test_speed_scales_simulated_time(paced, speed) -> None:
+    clock, steps, runtime = paced
+    runtime.set_speed(speed)
+    for _ in range(200):
+        clock.now += 0.01
+        runtime.tick()
+    assert len(steps) == pytest.approx(1000 * speed, abs=1)
+    assert runtime.realtime_factor == pytest.approx(speed, rel=0.01)
+
+
+def test_pause_and_single_steps(paced) -> None:
+    clock, steps, runtime = paced
+    runtime.pause()
+    clock.now += 1.0
+    assert runtime.tick() == 0
+    runtime.request_step()
+    runtime.request_step()
+    clock.now += 1.0
+    assert runtime.tick() == 2
+    runtime.play()
+    clock.now += 0.01
+    assert runtime.tick() == 5
+
+
+def test_a_stalled_clock_does_not_cause_a_burst(paced) -> None:
+    clock, steps, runtime = paced
+    clock.now += 10.0  # e.g. the machine was suspended
+    assert runtime.tick() == pytest.approx(0.1 / 0.002)
+
+
+@pytest.mark.parametrize("speed", [0.0, 0.2, 4.5, float("nan"), float("inf")])
+def test_speed_out_of_range_is_refused(paced, speed) -> None:
+    _, _, runtime = paced
+    with pytest.raises(ValueError, match="speed"):
+        runtime.set_speed(speed)
+    assert runtime.speed == 1.0
