@@ -42,9 +42,7 @@ class Arm:
         self.qd_max = np.array(model.numeric(f"{prefix}joint_speed_limits").data)
         self.kp = np.asarray(SERVO_KP)
         self.kv = np.asarray(SERVO_KV)
-        self.body_ids = np.array(
-            [model.body(f"{prefix}link{i + 1}").id for i in range(N_JOINTS)]
-        )
+        self.body_ids = np.array([model.body(f"{prefix}link{i + 1}").id for i in range(N_JOINTS)])
         self.tool_site = self._tool_site()
         self.finger_actuators = self._finger_actuators()
         self._jac = np.zeros((6, model.nv))

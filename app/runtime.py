@@ -73,8 +73,9 @@ class Runtime:
         if self.paused:
             steps, self._pending_steps = self._pending_steps, 0
         else:
-            self._budget = min(self._budget + min(elapsed, self.max_lag) * self.speed,
-                               self.max_lag * self.speed)
+            self._budget = min(
+                self._budget + min(elapsed, self.max_lag) * self.speed, self.max_lag * self.speed
+            )
             steps = int(self._budget / self.dt + 1e-9)
             self._budget -= steps * self.dt
         for _ in range(steps):

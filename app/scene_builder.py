@@ -101,7 +101,11 @@ def attach_arm(spec: mujoco.MjSpec, placement: ArmPlacement) -> None:
     spec.attach(arm, frame=frame, prefix=placement.prefix)
     if placement.tool != "none":
         tool = mujoco.MjSpec.from_file(str(ASSETS_DIR / f"{placement.tool}.xml"))
-        spec.attach(tool, site=f"{placement.prefix}flange", prefix=f"{placement.prefix}{_tool_prefix(placement.tool)}")
+        spec.attach(
+            tool,
+            site=f"{placement.prefix}flange",
+            prefix=f"{placement.prefix}{_tool_prefix(placement.tool)}",
+        )
 
 
 def _tool_prefix(tool: Tool) -> str:

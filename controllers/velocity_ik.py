@@ -44,10 +44,16 @@ class JointLimits:
     margin: float = 0.02
 
     def __post_init__(self) -> None:
-        q_min, q_max, qd_max = (np.asarray(a, dtype=float) for a in (self.q_min, self.q_max, self.qd_max))
+        q_min, q_max, qd_max = (
+            np.asarray(a, dtype=float) for a in (self.q_min, self.q_max, self.qd_max)
+        )
         if not (q_min.shape == q_max.shape == qd_max.shape) or q_min.ndim != 1:
             raise ValueError("q_min, q_max and qd_max must be 1-D arrays of one length")
-        if not (np.all(np.isfinite(q_min)) and np.all(np.isfinite(q_max)) and np.all(np.isfinite(qd_max))):
+        if not (
+            np.all(np.isfinite(q_min))
+            and np.all(np.isfinite(q_max))
+            and np.all(np.isfinite(qd_max))
+        ):
             raise ValueError("joint limits must be finite")
         if np.any(q_max - q_min <= 2 * self.margin):
             raise ValueError("every joint needs q_max - q_min > 2 * margin")
@@ -159,7 +165,9 @@ class VelocityIK:
         self.arm_limits = list(limits)
         self.limits = JointLimits.stack(self.arm_limits)
         self.task_dims = list(task_dims) if task_dims is not None else [6] * len(self.arm_limits)
-        if len(self.task_dims) != len(self.arm_limits) or any(d not in (3, 6) for d in self.task_dims):
+        if len(self.task_dims) != len(self.arm_limits) or any(
+            d not in (3, 6) for d in self.task_dims
+        ):
             raise ValueError("each arm's task must be 3-D (position) or 6-D (position+orientation)")
         self.weights = weights or IKWeights()
         self.mu = max(mu or 10.0, self.limits.minimum_intensify_coefficient())
@@ -224,25 +232,27 @@ class VelocityIK:
         lower, upper = joint_velocity_bounds(q, self.limits, self.mu)
         l_box = np.concatenate([lower, np.zeros(self.n_in)])
         u_box = np.concatenate([upper, np.full(self.n_in, 1e20)])
-        C = l = u = None
+        C = c_lower = c_upper = None
         if self.n_in:
             if inequalities is None:
                 raise ValueError(f"this IK was built with {self.n_in} inequality rows: pass them")
             C_q = np.asarray(inequalities.C, dtype=float)
             u_q = np.asarray(inequalities.u, dtype=float)
             if C_q.shape != (self.n_in, self.n_q) or u_q.shape != (self.n_in,):
-                raise ValueError(f"inequalities must be ({self.n_in}, {self.n_q}) and ({self.n_in},)")
+                raise ValueError(
+                    f"inequalities must be ({self.n_in}, {self.n_q}) and ({self.n_in},)"
+                )
             if not (np.all(np.isfinite(C_q)) and np.all(np.isfinite(u_q))):
                 raise ValueError("inequality rows must be finite")
             H[self.n_q :, self.n_q :] += self.weights.slack * np.eye(self.n_in)
             C = np.hstack([C_q, -np.eye(self.n_in)])
-            l = np.full(self.n_in, -1e20)
-            u = u_q
+            c_lower = np.full(self.n_in, -1e20)
+            c_upper = u_q
         if self._initialised:
-            self._qp.update(H=H, g=g, C=C, l=l, u=u, l_box=l_box, u_box=u_box)
+            self._qp.update(H=H, g=g, C=C, l=c_lower, u=c_upper, l_box=l_box, u_box=u_box)
             self._qp.solve()
         else:
-            self._qp.init(H, g, None, None, C, l, u, l_box, u_box)
+            self._qp.init(H, g, None, None, C, c_lower, c_upper, l_box, u_box)
             self._qp.solve()
             # Warm starts need a previous result: proxsuite crashes if asked for one earlier.
             self._qp.settings.initial_guess = (
@@ -257,5 +267,7 @@ class VelocityIK:
         # The solver meets the box to eps_abs; clip so the limits hold exactly.
         qdot = np.clip(x[: self.n_q], lower, upper)
         slack = np.maximum(x[self.n_q :], 0.0)
-        error = np.sqrt(sum(float(np.sum((s * (J @ qdot[i] - xi)) ** 2)) for i, J, xi, s in residual_parts))
+        error = np.sqrt(
+            sum(float(np.sum((s * (J @ qdot[i] - xi)) ** 2)) for i, J, xi, s in residual_parts)
+        )
         return IKSolution(qdot, error, slack, int(self._qp.results.info.iter), bool(solved))

@@ -1,4 +1,4 @@
-"""The reach scene headless: it follows targets, recovers from a mouse perturbation, refuses bad input."""
+"""The reach scene headless: follows targets, recovers from perturbations, refuses bad input."""
 
 from __future__ import annotations
 
@@ -40,7 +40,7 @@ def test_perturbation_moves_the_arm_and_the_controller_recovers(app) -> None:
     hand_body = sim.arms[0].body_ids[6]
     grab = sim.data.xpos[hand_body].copy()
     app.submit(cmd.Grab(hand_body, tuple(grab), client_id=1))
-    app.submit(cmd.DragTo(tuple(grab + [0.0, 0.3, 0.0])))
+    app.submit(cmd.DragTo(tuple(grab + np.array([0.0, 0.3, 0.0]))))
     app.process_commands()
     _run(app, 1.0)
     assert _hand_error(app) > 0.05
@@ -102,7 +102,9 @@ def test_runs_are_deterministic_for_a_seed() -> None:
     runs = []
     for _ in range(2):
         app = DemoApp("reach", seed=3)
-        app.scene.set_target(app.scene.target_position + [0.1, 0.0, 0.0], app.scene.target_rotation)
+        app.scene.set_target(
+            app.scene.target_position + np.array([0.1, 0.0, 0.0]), app.scene.target_rotation
+        )
         _run(app, 0.5)
         runs.append(app.scene.sim.data.qpos.copy())
     np.testing.assert_array_equal(runs[0], runs[1])

@@ -33,7 +33,9 @@ def test_joint_axes_and_segment_lengths(arm_variant: str) -> None:
     arm.set_state(np.zeros(7))
     mujoco.mj_forward(model, data)
     axes = np.array([data.joint(f"a/joint{i + 1}").xaxis for i in range(7)])
-    expected = np.array([[0, 0, 1], [0, 1, 0], [0, 0, 1], [0, -1, 0], [0, 0, 1], [0, 1, 0], [0, 0, 1]])
+    expected = np.array(
+        [[0, 0, 1], [0, 1, 0], [0, 0, 1], [0, -1, 0], [0, 0, 1], [0, 1, 0], [0, 0, 1]]
+    )
     np.testing.assert_allclose(axes, expected, atol=1e-12)
     anchors = np.array([data.joint(f"a/joint{i + 1}").xanchor for i in range(7)])
     np.testing.assert_allclose(anchors[1, 2], v.base_to_shoulder)

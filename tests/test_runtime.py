@@ -44,7 +44,7 @@ def test_speed_scales_simulated_time(paced, speed) -> None:
 
 
 def test_pause_and_single_steps(paced) -> None:
-    clock, steps, runtime = paced
+    clock, _steps, runtime = paced
     runtime.pause()
     clock.now += 1.0
     assert runtime.tick() == 0
@@ -58,7 +58,7 @@ def test_pause_and_single_steps(paced) -> None:
 
 
 def test_a_stalled_clock_does_not_cause_a_burst(paced) -> None:
-    clock, steps, runtime = paced
+    clock, _steps, runtime = paced
     clock.now += 10.0  # e.g. the machine was suspended
     assert runtime.tick() == pytest.approx(0.1 / 0.002)
 

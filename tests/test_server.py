@@ -63,10 +63,10 @@ def test_mouse_drag_perturbs_the_arm_and_it_recovers(server, client) -> None:
     grab = sim.data.xpos[body].copy()
     client.drag(name, instance, "start", grab, grab)
     for _ in range(10):
-        client.drag(name, instance, "update", grab, grab + [0.0, 0.3, 0.0])
+        client.drag(name, instance, "update", grab, grab + np.array([0.0, 0.3, 0.0]))
         time.sleep(0.05)
     assert wait_for(lambda: _hand_error(server) > 0.05)
-    client.drag(name, instance, "end", grab, grab + [0.0, 0.3, 0.0])
+    client.drag(name, instance, "end", grab, grab + np.array([0.0, 0.3, 0.0]))
     assert wait_for(lambda: sim.spring is None)
     assert wait_for(lambda: _hand_error(server) < 2e-3)
 
@@ -77,7 +77,7 @@ def test_two_clients_watch_and_drive_one_simulation(server, client) -> None:
         assert wait_for(lambda: len(server.server.get_clients()) == 2)
         second.set_gui_value(server.speed, 2.0)
         assert wait_for(lambda: server.app.runtime.speed == 2.0)
-        target = server.app.scene.target_position + [0.1, -0.1, 0.05]
+        target = server.app.scene.target_position + np.array([0.1, -0.1, 0.05])
         move_gizmo(client, "/reach/target", target)
         assert wait_for(lambda: np.allclose(server.app.scene.target_position, target))
         assert wait_for(lambda: _hand_error(server) < 2e-3)
@@ -114,7 +114,7 @@ def test_a_client_that_disconnects_mid_drag_releases_the_spring(server) -> None:
     name, instance = _mesh_of(server, body)
     grab = sim.data.xpos[body].copy()
     leaving.drag(name, instance, "start", grab, grab)
-    leaving.drag(name, instance, "update", grab, grab + [0.2, 0.0, 0.0])
+    leaving.drag(name, instance, "update", grab, grab + np.array([0.2, 0.0, 0.0]))
     assert wait_for(lambda: sim.spring is not None)
     leaving.close()
     assert wait_for(lambda: sim.spring is None)

@@ -51,7 +51,7 @@ def test_random_reachable_targets_converge_within_limits(hand_arm) -> None:
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_unreachable_targets_end_at_the_closest_reachable_position(hand_arm, seed) -> None:
-    model, data, arm = hand_arm
+    _model, _data, arm = hand_arm
     ik = VelocityIK([arm_limits(arm)], task_dims=[3])
     rng = np.random.default_rng(seed)
     shoulder = np.array([0.0, 0.0, 0.340])
@@ -70,7 +70,7 @@ def test_unreachable_targets_end_at_the_closest_reachable_position(hand_arm, see
 
 
 def test_unreachable_pose_keeps_the_limits(hand_arm) -> None:
-    model, data, arm = hand_arm
+    _model, _data, arm = hand_arm
     ik = VelocityIK([arm_limits(arm)])
     target = np.array([2.0, 1.0, 2.5])
     R = np.diag([1.0, -1.0, -1.0])

@@ -78,5 +78,7 @@ class ViserTestClient:
 def move_gizmo(client: ViserTestClient, name: str, position, wxyz=(1.0, 0.0, 0.0, 0.0)) -> None:
     """What the browser sends while the user drags a transform gizmo."""
     client.send(
-        _messages.TransformControlsUpdateMessage(name=name, wxyz=tuple(wxyz), position=tuple(position))
+        _messages.TransformControlsUpdateMessage(
+            name=name, wxyz=tuple(wxyz), position=tuple(position)
+        )
     )

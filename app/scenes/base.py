@@ -86,8 +86,8 @@ class Scene(abc.ABC):
         base = np.array(self.placements[0].base_position)
         centre = base + np.array([0.35, 0.0, 0.5])
         return {
-            "Front": CameraPreset(tuple(centre + [2.4, 0.0, 0.5]), tuple(centre)),
-            "Side": CameraPreset(tuple(centre + [0.2, -2.4, 0.4]), tuple(centre)),
-            "Top": CameraPreset(tuple(centre + [0.01, 0.0, 3.0]), tuple(centre)),
-            "Oblique": CameraPreset(tuple(centre + [1.8, -1.6, 1.0]), tuple(centre)),
+            "Oblique": CameraPreset(tuple(centre + np.array([1.5, -1.3, 0.5])), tuple(centre)),
+            "Front": CameraPreset(tuple(centre + np.array([2.0, 0.0, 0.4])), tuple(centre)),
+            "Side": CameraPreset(tuple(centre + np.array([0.2, -2.0, 0.3])), tuple(centre)),
+            "Top": CameraPreset(tuple(centre + np.array([0.01, 0.0, 2.6])), tuple(centre)),
         }

@@ -74,7 +74,9 @@ class ReachScene(Scene):
     def add_gui(self, gui: SceneGui) -> None:
         server = gui.server
         self.gizmo = server.scene.add_transform_controls(
-            "/reach/target", scale=0.25, position=tuple(self.target_position),
+            "/reach/target",
+            scale=0.25,
+            position=tuple(self.target_position),
             wxyz=tuple(vtf.SO3.from_matrix(self.target_rotation).wxyz),
         )
         gain = server.gui.add_slider("DS gain (1/s)", *GAIN_RANGE, 0.5, self.params.position_gain)

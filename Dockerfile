@@ -1,0 +1,15 @@
+# The compliant-ds demo server on a clean image: docker build -t compliant-ds . && docker run -p 8080:8080 compliant-ds
+FROM python:3.11-slim
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends libosmesa6 \
+    && rm -rf /var/lib/apt/lists/*
+ENV MUJOCO_GL=osmesa PYTHONUNBUFFERED=1
+RUN useradd --create-home app
+WORKDIR /home/app/compliant-ds
+COPY --chown=app:app . .
+RUN pip install --no-cache-dir .
+USER app
+EXPOSE 8080
+HEALTHCHECK --interval=30s --timeout=5s --start-period=20s \
+    CMD python -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8080/', timeout=4)"
+CMD ["compliant-ds", "serve", "--host", "0.0.0.0", "--port", "8080"]
