@@ -40,19 +40,18 @@ class MotionCapture:
     def __init__(self, params: MotionCaptureParams, rng: np.random.Generator) -> None:
         self.params = params
         self.rng = rng
-        self._next_tick = 0.0
+        self._last_tick = -1
 
-    def reset(self, time: float = 0.0) -> None:
-        self._next_tick = time
+    def reset(self) -> None:
+        self._last_tick = -1
 
     def observe(self, time: float, true_position: np.ndarray) -> Measurement | None:
         """The measurement of the tick that ``time`` has reached, if one is due and not lost."""
-        if time + 1e-12 < self._next_tick:
+        # Ticks are counted, not accumulated, so rounding never adds or drops one.
+        tick = int(np.floor(time * self.params.rate_hz + 1e-9))
+        if tick <= self._last_tick:
             return None
-        period = 1.0 / self.params.rate_hz
-        tick = self._next_tick
-        # Skip ticks missed by a coarse caller so the rate never exceeds rate_hz.
-        self._next_tick = tick + period * (1 + np.floor((time - tick) / period))
+        self._last_tick = tick
         if self.rng.random() < self.params.dropout:
             return None
         noise = self.rng.uniform(-self.params.noise_m, self.params.noise_m, size=3)

@@ -236,11 +236,12 @@ def _finger(index: int, n_fingers: int) -> str:
     # Hinge axis tangent to the rim, so positive rotation curls the finger inwards.
     axis = (-s, c, 0.0)
     return f"""
-    <body name="finger{index}_proximal" pos="{0.046 * c:.5g} {0.046 * s:.5g} 0.018">
+    <body name="finger{index}_proximal" pos="{0.046 * c:.5g} {0.046 * s:.5g} 0.018"
+          gravcomp="1">
       <joint name="finger{index}_proximal" axis="{_fmt(axis)}" range="-0.35 1.6"
              armature="0.0005" damping="0.01"/>
       <geom class="hand_finger" type="capsule" size="0.012" fromto="0 0 0 0 0 0.05"/>
-      <body name="finger{index}_distal" pos="0 0 0.05">
+      <body name="finger{index}_distal" pos="0 0 0.05" gravcomp="1">
         <joint name="finger{index}_distal" axis="{_fmt(axis)}" range="0 1.3"
                armature="0.0003" damping="0.005"/>
         <geom class="hand_finger" type="capsule" size="0.011" fromto="0 0 0 0 0 0.042"/>

@@ -30,33 +30,36 @@
     <geom class="hand_palm" type="capsule" size="0.009" fromto="-0.025 -0.043301 0.012 0.025 -0.043301 0.012"/>
     <geom class="hand_palm" type="capsule" size="0.009" fromto="0.025 -0.043301 0.012 0.05 -5.6655e-17 0.012"/>
       <site name="palm" pos="0 0 0.04" size="0.008" rgba="0.1 0.6 1 0.0"/>
-    <body name="finger0_proximal" pos="0.046 0 0.018">
+    <body name="finger0_proximal" pos="0.046 0 0.018"
+          gravcomp="1">
       <joint name="finger0_proximal" axis="-0 1 0" range="-0.35 1.6"
              armature="0.0005" damping="0.01"/>
       <geom class="hand_finger" type="capsule" size="0.012" fromto="0 0 0 0 0 0.05"/>
-      <body name="finger0_distal" pos="0 0 0.05">
+      <body name="finger0_distal" pos="0 0 0.05" gravcomp="1">
         <joint name="finger0_distal" axis="-0 1 0" range="0 1.3"
                armature="0.0003" damping="0.005"/>
         <geom class="hand_finger" type="capsule" size="0.011" fromto="0 0 0 0 0 0.042"/>
         <geom class="hand_tip" type="sphere" size="0.0125" pos="0 0 0.042"/>
       </body>
     </body>
-    <body name="finger1_proximal" pos="-0.023 0.039837 0.018">
+    <body name="finger1_proximal" pos="-0.023 0.039837 0.018"
+          gravcomp="1">
       <joint name="finger1_proximal" axis="-0.866025403784 -0.5 0" range="-0.35 1.6"
              armature="0.0005" damping="0.01"/>
       <geom class="hand_finger" type="capsule" size="0.012" fromto="0 0 0 0 0 0.05"/>
-      <body name="finger1_distal" pos="0 0 0.05">
+      <body name="finger1_distal" pos="0 0 0.05" gravcomp="1">
         <joint name="finger1_distal" axis="-0.866025403784 -0.5 0" range="0 1.3"
                armature="0.0003" damping="0.005"/>
         <geom class="hand_finger" type="capsule" size="0.011" fromto="0 0 0 0 0 0.042"/>
         <geom class="hand_tip" type="sphere" size="0.0125" pos="0 0 0.042"/>
       </body>
     </body>
-    <body name="finger2_proximal" pos="-0.023 -0.039837 0.018">
+    <body name="finger2_proximal" pos="-0.023 -0.039837 0.018"
+          gravcomp="1">
       <joint name="finger2_proximal" axis="0.866025403784 -0.5 0" range="-0.35 1.6"
              armature="0.0005" damping="0.01"/>
       <geom class="hand_finger" type="capsule" size="0.012" fromto="0 0 0 0 0 0.05"/>
-      <body name="finger2_distal" pos="0 0 0.05">
+      <body name="finger2_distal" pos="0 0 0.05" gravcomp="1">
         <joint name="finger2_distal" axis="0.866025403784 -0.5 0" range="0 1.3"
                armature="0.0003" damping="0.005"/>
         <geom class="hand_finger" type="capsule" size="0.011" fromto="0 0 0 0 0 0.042"/>
