@@ -51,6 +51,7 @@ class Scene(abc.ABC):
         self.sim.controller = self.control
         self.placements: list[ArmPlacement] = placements
         self.joint_refs = [JointReference(arm.q) for arm in self.sim.arms]
+        self.setup()
         self.on_reset()
 
     @abc.abstractmethod
@@ -60,6 +61,9 @@ class Scene(abc.ABC):
     @abc.abstractmethod
     def control(self, sim: Simulation) -> None:
         """One 500 Hz controller step: read the state, write the servo commands."""
+
+    def setup(self) -> None:
+        """Create the controllers, once the simulation (and so the arms) exists."""
 
     def on_reset(self) -> None:
         """Re-initialise controller state after the simulation was reset."""

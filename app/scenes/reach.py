@@ -41,15 +41,18 @@ class ReachScene(Scene):
     def build(self) -> tuple[mujoco.MjSpec, list[ArmPlacement]]:
         return one_arm_with_hand()
 
-    def on_reset(self) -> None:
-        arm = self.sim.arms[0]
-        if not hasattr(self, "ik"):
-            self.ik = VelocityIK([arm_limits(arm)])
-            self.params = PoseDSParams()
-        self.target_position, self.target_rotation = arm.site_pose()
-        self.last_twist = np.zeros(6)
-        self.target_version = getattr(self, "target_version", 0) + 1
+    def setup(self) -> None:
+        self.ik = VelocityIK([arm_limits(self.sim.arms[0])])
+        self.params = PoseDSParams()
+        self.target_version = 0
         self._gizmo_version = 0
+        self.gizmo = None
+
+    def on_reset(self) -> None:
+        self.target_position, self.target_rotation = self.sim.arms[0].site_pose()
+        self.last_twist = np.zeros(6)
+        # The gizmo lives in the browser: `update_view` moves it when this number changes.
+        self.target_version += 1
 
     @property
     def base(self) -> np.ndarray:
@@ -109,7 +112,7 @@ class ReachScene(Scene):
 
     def update_view(self, server: object) -> None:
         # After a reset the target jumps back to the hand: move the gizmo with it.
-        if hasattr(self, "gizmo") and self._gizmo_version != self.target_version:
+        if self.gizmo is not None and self._gizmo_version != self.target_version:
             self.gizmo.position = tuple(self.target_position)
             self.gizmo.wxyz = tuple(vtf.SO3.from_matrix(self.target_rotation).wxyz)
             self._gizmo_version = self.target_version
