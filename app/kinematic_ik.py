@@ -45,7 +45,6 @@ def run_to_pose(
     params: PoseDSParams | None = None,
     tolerance: tuple[float, float] = (1e-3, 1e-2),
     record: bool = False,
-    rest_posture: np.ndarray | None = None,
 ) -> IKRun:
     """Integrate the DS + IK loop until the pose is within ``tolerance`` or steps run out.
 
@@ -74,7 +73,7 @@ def run_to_pose(
         pos_err = float(np.linalg.norm(x - target_position))
         if pos_err < tolerance[0] and rot_err < tolerance[1]:
             break
-        solution = ik.solve(q, [J], [twist], rest_posture=rest_posture)
+        solution = ik.solve(q, [J], [twist])
         if record:
             trajectory.append((q.copy(), J.copy(), twist.copy()))
         worst_speed = max(worst_speed, float(np.max(np.abs(solution.qdot) / arm.qd_max)))

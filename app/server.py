@@ -209,8 +209,7 @@ class DemoServer:
         next_render = next_readout = 0.0
         while not self._stop.is_set():
             try:
-                for message in self.app.process_commands():
-                    self._notify(None, "Command refused", message)
+                # tick() applies the queued commands and records what failed in errors.
                 errors_before = len(self.app.errors)
                 self.app.tick()
                 for message in self.app.errors[errors_before:]:

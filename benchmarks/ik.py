@@ -24,7 +24,7 @@ from app.scene_builder import ArmPlacement, attach_arm, two_arms, world_spec
 from app.scenes.reach import ReachScene
 from app.simulation import Simulation
 from controllers.task_space_ds import PoseDSParams, pose_ds_twist
-from controllers.velocity_ik import VelocityIK, joint_velocity_bounds
+from controllers.velocity_ik import VelocityIK
 
 HOME = np.array([0.0, 0.5, 0.0, -1.4, 0.0, 0.9, 0.0])
 
@@ -66,24 +66,14 @@ def _time_slsqp(ik: VelocityIK, problems: list) -> np.ndarray:
     """The same objective and bounds, solved by SLSQP (warm-started from the last solution)."""
     times = np.empty(len(problems))
     x0 = np.zeros(ik.n_q)
-    damping = ik.weights.damping
     for i, (q, Js, twists) in enumerate(problems):
         start = time.perf_counter_ns()
-        J = np.zeros((sum(j.shape[0] for j in Js), ik.n_q))
-        S = np.concatenate([ik._task_weights(j.shape[0]) for j in Js])
-        row = col = 0
-        for j in Js:
-            J[row : row + j.shape[0], col : col + j.shape[1]] = j
-            row, col = row + j.shape[0], col + j.shape[1]
-        xi = np.concatenate(twists)
-        H = damping * np.eye(ik.n_q) + J.T @ (S[:, None] ** 2 * J)
-        g = -J.T @ (S**2 * xi)
-        lower, upper = joint_velocity_bounds(q, ik.limits, ik.mu)
+        qp = ik.objective(q, Js, twists)
         result = minimize(
-            lambda x, H=H, g=g: 0.5 * x @ H @ x + g @ x,
-            np.clip(x0, lower, upper),
-            jac=lambda x, H=H, g=g: H @ x + g,
-            bounds=list(zip(lower, upper, strict=True)),
+            lambda x, H=qp.H, g=qp.g: 0.5 * x @ H @ x + g @ x,
+            np.clip(x0, qp.lower, qp.upper),
+            jac=lambda x, H=qp.H, g=qp.g: H @ x + g,
+            bounds=list(zip(qp.lower, qp.upper, strict=True)),
             method="SLSQP",
             options={"ftol": 1e-10, "maxiter": 200},
         )

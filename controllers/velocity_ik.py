@@ -115,6 +115,19 @@ class LinearInequalities:
     u: np.ndarray
 
 
+class QPObjective(NamedTuple):
+    """The joint-velocity part of the IK QP, as any QP solver would take it."""
+
+    H: np.ndarray
+    g: np.ndarray
+    lower: np.ndarray
+    """θ̇⁻ of Eq. 4.5.3."""
+    upper: np.ndarray
+    """θ̇⁺ of Eq. 4.5.3."""
+    tasks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+    """Per arm: (joint indices, J, ξ̇^R, task weights S)."""
+
+
 class IKSolution(NamedTuple):
     """Result of one IK solve."""
 
@@ -136,8 +149,6 @@ class IKWeights:
     position: float = 1.0
     orientation: float = 0.5
     slack: float = 1e4
-    posture: float = 1e-2
-    posture_gain: float = 1.0
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
@@ -185,33 +196,25 @@ class VelocityIK:
         w = self.weights
         return np.array([w.position] * 3 + [w.orientation] * (dim - 3))
 
-    def solve(
-        self,
-        q: np.ndarray,
-        jacobians: Sequence[np.ndarray],
-        twists: Sequence[np.ndarray],
-        inequalities: LinearInequalities | None = None,
-        rest_posture: np.ndarray | None = None,
-    ) -> IKSolution:
-        """Joint velocities that best realise each arm's task twist within the limits.
+    def objective(
+        self, q: np.ndarray, jacobians: Sequence[np.ndarray], twists: Sequence[np.ndarray]
+    ) -> QPObjective:
+        """The joint-velocity part of the QP: ½ q̇ᵀHq̇ + gᵀq̇ within [θ̇⁻, θ̇⁺] (validated input).
 
         Args:
             q: stacked joint positions of all arms, shape (n_q,).
             jacobians: per arm, its (task_dim, n_i) Jacobian (linear rows first).
             twists: per arm, its desired task velocity ξ̇^R (linear first), shape (task_dim,).
-            inequalities: rows C q̇ <= u (shape (n_inequalities, n_q)), if any were declared.
-            rest_posture: if given, a weak secondary task q̇ = k (q_rest - q) that uses the
-                arms' redundancy to stay away from the joint limits.
         """
         q = np.asarray(q, dtype=float)
         if q.shape != (self.n_q,) or not np.all(np.isfinite(q)):
             raise ValueError(f"q must be {self.n_q} finite joint positions")
         if len(jacobians) != len(self.arm_limits) or len(twists) != len(self.arm_limits):
             raise ValueError("give one Jacobian and one twist per arm")
-        H = self.weights.damping * np.eye(self.n_q + self.n_in)
-        g = np.zeros(self.n_q + self.n_in)
+        H = self.weights.damping * np.eye(self.n_q)
+        g = np.zeros(self.n_q)
         blocks = np.split(np.arange(self.n_q), self._splits)
-        residual_parts = []
+        tasks = []
         for idx, J, xi, dim, lim in zip(
             blocks, jacobians, twists, self.task_dims, self.arm_limits, strict=True
         ):
@@ -221,15 +224,30 @@ class VelocityIK:
                 raise ValueError(f"expected a ({dim}, {lim.n}) Jacobian and a ({dim},) twist")
             if not (np.all(np.isfinite(J)) and np.all(np.isfinite(xi))):
                 raise ValueError("Jacobian and twist must be finite")
-            S2 = self._task_weights(dim) ** 2
-            H[np.ix_(idx, idx)] += J.T @ (S2[:, None] * J)
-            g[idx] -= J.T @ (S2 * xi)
-            residual_parts.append((idx, J, xi, np.sqrt(S2)))
-        if rest_posture is not None:
-            w = self.weights.posture
-            H[: self.n_q, : self.n_q] += w * np.eye(self.n_q)
-            g[: self.n_q] -= w * self.weights.posture_gain * (np.asarray(rest_posture) - q)
+            S = self._task_weights(dim)
+            H[np.ix_(idx, idx)] += J.T @ (S[:, None] ** 2 * J)
+            g[idx] -= J.T @ (S**2 * xi)
+            tasks.append((idx, J, xi, S))
         lower, upper = joint_velocity_bounds(q, self.limits, self.mu)
+        return QPObjective(H, g, lower, upper, tasks)
+
+    def solve(
+        self,
+        q: np.ndarray,
+        jacobians: Sequence[np.ndarray],
+        twists: Sequence[np.ndarray],
+        inequalities: LinearInequalities | None = None,
+    ) -> IKSolution:
+        """Joint velocities that best realise each arm's task twist within the limits.
+
+        Arguments as for `objective`, plus the rows C q̇ <= u (shape (n_inequalities, n_q))
+        if any were declared.
+        """
+        objective = self.objective(q, jacobians, twists)
+        lower, upper = objective.lower, objective.upper
+        H = np.zeros((self.n_q + self.n_in, self.n_q + self.n_in))
+        H[: self.n_q, : self.n_q] = objective.H
+        g = np.concatenate([objective.g, np.zeros(self.n_in)])
         l_box = np.concatenate([lower, np.zeros(self.n_in)])
         u_box = np.concatenate([upper, np.full(self.n_in, 1e20)])
         C = c_lower = c_upper = None
@@ -244,7 +262,7 @@ class VelocityIK:
                 )
             if not (np.all(np.isfinite(C_q)) and np.all(np.isfinite(u_q))):
                 raise ValueError("inequality rows must be finite")
-            H[self.n_q :, self.n_q :] += self.weights.slack * np.eye(self.n_in)
+            H[self.n_q :, self.n_q :] = self.weights.slack * np.eye(self.n_in)
             C = np.hstack([C_q, -np.eye(self.n_in)])
             c_lower = np.full(self.n_in, -1e20)
             c_upper = u_q
@@ -268,6 +286,6 @@ class VelocityIK:
         qdot = np.clip(x[: self.n_q], lower, upper)
         slack = np.maximum(x[self.n_q :], 0.0)
         error = np.sqrt(
-            sum(float(np.sum((s * (J @ qdot[i] - xi)) ** 2)) for i, J, xi, s in residual_parts)
+            sum(float(np.sum((S * (J @ qdot[i] - xi)) ** 2)) for i, J, xi, S in objective.tasks)
         )
         return IKSolution(qdot, error, slack, int(self._qp.results.info.iter), bool(solved))
