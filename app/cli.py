@@ -37,13 +37,55 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--port", type=_port, default=8080)
     serve.add_argument("--seed", type=int, default=0)
 
-    bench = sub.add_parser("bench", help="speed benchmarks")
-    bench.add_argument("what", choices=["ik"])
+    bench = sub.add_parser("bench", help="benchmarks: IK speed, LASA learning quality")
+    bench.add_argument("what", choices=["ik", "lasa"])
     bench.add_argument("--json", type=Path, help="write the figures to this JSON file")
-    bench.add_argument("--repeats", type=int, default=5)
+    bench.add_argument("--repeats", type=int, default=5, help="ik: passes over the problems")
+    bench.add_argument(
+        "--order", choices=["1", "2", "both"], default="both", help="lasa: which learner"
+    )
+    bench.add_argument("--png", type=Path, help="lasa: save learned streamlines to this PNG")
+    bench.add_argument("--shapes", nargs="+", help="lasa: only these shapes (default: all)")
+
+    learn = sub.add_parser("learn", help="learn a motion model and write it under assets/")
+    learn.add_argument("what", choices=["catching-ds"])
+    learn.add_argument("--demos", type=_positive_int, default=67, help="demonstrations (67)")
+    learn.add_argument("--seed", type=int, default=0)
+    learn.add_argument("--out", type=Path, help="where to write the model (default: assets/)")
 
     sub.add_parser("build-assets", help="regenerate the MJCF models in assets/")
     return parser
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _write_json(path: Path | None, figures: dict) -> None:
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(figures, indent=2) + "\n")
+
+
+def _bench(args: argparse.Namespace) -> int:
+    if args.what == "ik":
+        from benchmarks.ik import run_ik_benchmark
+
+        figures = run_ik_benchmark(repeats=args.repeats)
+        print(json.dumps(figures, indent=2))
+    else:
+        from benchmarks.lasa import format_table, plot_streamlines, run_lasa_benchmark
+
+        orders = (1, 2) if args.order == "both" else (int(args.order),)
+        figures = run_lasa_benchmark(orders, shapes=args.shapes)
+        print(format_table(figures))
+        if args.png is not None:
+            plot_streamlines(("Angle", "CShape", "Sshape", "Snake"), args.png)
+    _write_json(args.json, figures)
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -55,13 +97,14 @@ def main(argv: list[str] | None = None) -> int:
         DemoServer(scene=args.scene, host=args.host, port=args.port, seed=args.seed).serve_forever()
         return 0
     if args.command == "bench":
-        from benchmarks.ik import run_ik_benchmark
+        return _bench(args)
+    if args.command == "learn":
+        from app.catching_model import CATCHING_DS_PATH, learn_catching_ds
 
-        figures = run_ik_benchmark(repeats=args.repeats)
-        print(json.dumps(figures, indent=2))
-        if args.json is not None:
-            args.json.parent.mkdir(parents=True, exist_ok=True)
-            args.json.write_text(json.dumps(figures, indent=2) + "\n")
+        path = args.out or CATCHING_DS_PATH
+        model, report = learn_catching_ds(args.demos, args.seed, path)
+        print(json.dumps({**report, "n_components": model.n_components}, indent=2))
+        print(f"wrote {path}")
         return 0
     if args.command == "build-assets":
         from app.robot_models import write_assets

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import json
 import statistics
 import time
 from collections.abc import Sequence
@@ -106,15 +105,21 @@ def rollouts(model: LPVSystem, demos, origin: np.ndarray, dt: float, n_steps: in
     return model.rollout(x0, dt, n_steps)
 
 
+def fit_with_selection(order: int, train, origin: np.ndarray, seed: int):
+    """The benchmark's model: K by validation (first order) or BIC (second order), and the
+    time the selection took."""
+    start = time.perf_counter()
+    k = select_n_components(order, train, origin, seed) if order == 1 else None
+    selection_time = time.perf_counter() - start
+    return _fit(order, train, origin, seed, k), selection_time
+
+
 def evaluate_shape(name: str, order: int = 1, seed: int = 0) -> dict[str, Any]:
     """Train and test one learner on one shape; the figures described in the module doc."""
     demos, dt = load_shape(name)
     train, test = demos[TRAIN], demos[TEST]
     origin = train[0]["pos"][-1]  # LASA demonstrations all end at the attractor
-    start = time.perf_counter()
-    k = select_n_components(order, train, origin, seed) if order == 1 else None
-    selection_time = time.perf_counter() - start
-    model = _fit(order, train, origin, seed, k)
+    model, selection_time = fit_with_selection(order, train, origin, seed)
     length = test[0]["pos"].shape[0]
     paths = rollouts(model, test, origin, dt, SETTLE_FACTOR * (length - 1))
     demo_paths = np.stack([d["pos"] - origin for d in test], axis=1)
@@ -220,7 +225,7 @@ def plot_streamlines(names: Sequence[str], path: Path, seed: int = 0) -> None:
     for ax, name in zip(np.atleast_1d(axes), names, strict=True):
         demos, dt = load_shape(name)
         origin = demos[0]["pos"][-1]
-        model = _fit(1, demos[TRAIN], origin, seed)
+        model, _ = fit_with_selection(1, demos[TRAIN], origin, seed)
         points = np.vstack([d["pos"] for d in demos]) - origin
         low, high = points.min(axis=0), points.max(axis=0)
         pad = 0.15 * (high - low)
@@ -251,23 +256,9 @@ def plot_streamlines(names: Sequence[str], path: Path, seed: int = 0) -> None:
     plt.close(fig)
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    import argparse
-
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--json", type=Path)
-    parser.add_argument("--order", choices=["1", "2", "both"], default="both")
-    parser.add_argument("--png", type=Path)
-    args = parser.parse_args(argv)
-    orders = (1, 2) if args.order == "both" else (int(args.order),)
-    result = run_lasa_benchmark(orders)
-    print(format_table(result))
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(result, indent=2) + "\n")
-    if args.png:
-        plot_streamlines(("Angle", "CShape", "Sshape", "Snake"), args.png)
-
-
 if __name__ == "__main__":
-    main()
+    import sys
+
+    from app.cli import main
+
+    sys.exit(main(["bench", "lasa", *sys.argv[1:]]))

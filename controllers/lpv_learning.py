@@ -327,10 +327,10 @@ def fit_second_order(
         return low, rows, low @ low.T + _EPS * eye, companions
 
     # Feasible start: one critically damped mode ξ̈ = -ω²ξ - 2ωξ̇ fitted to the data scale.
-    omega = _critically_damped_rate(zs, acc)
+    omega = max(_critically_damped_rate(zs, acc), 3.0 * decay_rate)  # fast enough for α
     start_mode = np.hstack([-(omega**2) * np.eye(d), -2.0 * omega * np.eye(d)])
     start_companion = np.block([[np.zeros((d, d)), np.eye(d)], [start_mode]])
-    rate = min(decay_rate, 0.5 * omega)  # the start must satisfy the margin too
+    rate = decay_rate
     lyap0 = scipy.linalg.solve_continuous_lyapunov((start_companion + rate * eye).T, -eye)
     lyap0 = 0.5 * (lyap0 + lyap0.T)
     lyap0 *= max(n / np.trace(lyap0), 2.0 * _EPS / np.linalg.eigvalsh(lyap0)[0])
