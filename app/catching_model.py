@@ -1,10 +1,14 @@
-"""The learned motion model of the catching arm: demonstrations on the iiwa, then learning.
+"""The learned models of the catching arm: its motion model and its reachable workspace.
 
 `compliant-ds learn catching-ds` runs Table 3.4 on the iiwa model (the palm of the hand,
 in the arm's base frame) from the candle posture to random attractors in front of the
 robot, then fits the second-order LPV system of Table 3.2b in the attractor's frame and
 writes it to ``assets/catching_ds.npz`` with its provenance. The soft-catching controller
 loads that file; the committed one is what the command produced.
+
+`compliant-ds learn workspace` samples joint configurations uniformly within the limits,
+keeps the palm positions above the mounting plate and away from the arm's own column,
+and fits the workspace GMM of Eq. 3.2.1 (``assets/workspace_iiwa7.npz``).
 """
 
 from __future__ import annotations
@@ -28,8 +32,10 @@ from controllers.demonstrations import (
     random_attractors,
 )
 from controllers.lpv_learning import direction_error, fit_second_order
+from controllers.workspace import WorkspaceModel, fit_workspace, load_workspace
 
 CATCHING_DS_PATH = ASSETS_DIR / "catching_ds.npz"
+WORKSPACE_PATH = ASSETS_DIR / "workspace_iiwa7.npz"
 # The candle posture, bent slightly at the elbow: the straight candle is a singularity in
 # which the palm can move only sideways.
 CANDLE = np.array([0.0, 0.3, 0.0, 0.6, 0.0, 0.3, 0.0])
@@ -164,3 +170,40 @@ def load_catching_ds(path: Path = CATCHING_DS_PATH) -> lpv.SecondOrderLPV:
     if not isinstance(model, lpv.SecondOrderLPV):
         raise ValueError(f"{path} holds a first-order model; the catching DS is second order")
     return model
+
+
+def learn_workspace(
+    n_samples: int = 20_000, seed: int = 0, path: Path | None = WORKSPACE_PATH
+) -> WorkspaceModel:
+    """Sample postures, map them through the forward kinematics, fit Eq. 3.2.1, save."""
+    start = time.perf_counter()
+    kinematics = ArmKinematics()
+    arm = kinematics.arm
+    rng = np.random.default_rng(seed)
+    postures = rng.uniform(arm.q_min, arm.q_max, size=(n_samples, arm.q_min.size))
+    points = np.array([kinematics.position(q) for q in postures])
+    keep = (points[:, 2] > 0.05) & (np.hypot(points[:, 0], points[:, 1]) > 0.25)
+    model = fit_workspace(
+        points[keep],
+        seed=seed,
+        provenance={
+            "command": f"compliant-ds learn workspace --samples {n_samples} --seed {seed}",
+            "samples": n_samples,
+            "frame": "arm base, palm site",
+        },
+    )
+    model = WorkspaceModel(
+        model.gmm,
+        model.log_threshold,
+        {**model.provenance, "training_time_s": time.perf_counter() - start},
+    )
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        model.save(path)
+    return model
+
+
+def load_catching_workspace(path: Path = WORKSPACE_PATH) -> WorkspaceModel:
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is missing: run `compliant-ds learn workspace`")
+    return load_workspace(path)

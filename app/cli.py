@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--seed", type=int, default=0)
 
     bench = sub.add_parser("bench", help="benchmarks: IK speed, LASA learning quality")
-    bench.add_argument("what", choices=["ik", "lasa"])
+    bench.add_argument("what", choices=["ik", "lasa", "catch"])
     bench.add_argument("--json", type=Path, help="write the figures to this JSON file")
     bench.add_argument("--repeats", type=int, default=5, help="ik: passes over the problems")
     bench.add_argument(
@@ -46,10 +46,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("--png", type=Path, help="lasa: save learned streamlines to this PNG")
     bench.add_argument("--shapes", nargs="+", help="lasa: only these shapes (default: all)")
+    bench.add_argument("--throws", type=_positive_int, default=3, help="catch: headless throws")
+
+    assess = sub.add_parser("assess", help="systematic headless experiments")
+    assess.add_argument("what", choices=["catch"])
+    assess.add_argument("--trials", type=_positive_int, default=20, help="throws per object")
+    assess.add_argument("--seed", type=int, default=0)
+    assess.add_argument("--object", choices=["ball", "brick", "toy", "all"], default="all")
+    assess.add_argument("--mode", choices=["soft", "hard", "both"], default="both")
+    assess.add_argument("--noise", type=_noise, help="motion-capture noise (m, uniform ±)")
+    assess.add_argument("--workers", type=_positive_int, default=2)
+    assess.add_argument("--json", type=Path, help="write summary and trials to this file")
 
     learn = sub.add_parser("learn", help="learn a motion model and write it under assets/")
-    learn.add_argument("what", choices=["catching-ds"])
+    learn.add_argument("what", choices=["catching-ds", "workspace"])
     learn.add_argument("--demos", type=_positive_int, default=67, help="demonstrations (67)")
+    learn.add_argument(
+        "--samples", type=_positive_int, default=20_000, help="workspace: sampled postures"
+    )
     learn.add_argument("--seed", type=int, default=0)
     learn.add_argument("--out", type=Path, help="where to write the model (default: assets/)")
 
@@ -64,6 +78,24 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _noise(text: str) -> float:
+    value = float(text)
+    if not 0.0 <= value <= 0.1:
+        raise argparse.ArgumentTypeError(f"noise must lie in [0, 0.1] m, got {value}")
+    return value
+
+
+def _assess(args: argparse.Namespace) -> int:
+    from app.catch_assessment import assess, format_table
+
+    objects = ["ball", "brick", "toy"] if args.object == "all" else [args.object]
+    modes = ["soft", "hard"] if args.mode == "both" else [args.mode]
+    result = assess(args.trials, args.seed, objects, modes, args.noise, args.workers)
+    print(format_table(result))
+    _write_json(args.json, result)
+    return 0
+
+
 def _write_json(path: Path | None, figures: dict) -> None:
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -76,6 +108,11 @@ def _bench(args: argparse.Namespace) -> int:
 
         figures = run_ik_benchmark(repeats=args.repeats)
         print(json.dumps(figures, indent=2))
+    elif args.what == "catch":
+        from benchmarks.catch import run_catch_benchmark
+
+        figures = run_catch_benchmark(n_throws=args.throws)
+        print(json.dumps(figures, indent=2))
     else:
         from benchmarks.lasa import format_table, plot_streamlines, run_lasa_benchmark
 
@@ -85,6 +122,21 @@ def _bench(args: argparse.Namespace) -> int:
         if args.png is not None:
             plot_streamlines(("Angle", "CShape", "Sshape", "Snake"), args.png)
     _write_json(args.json, figures)
+    return 0
+
+
+def _learn(args: argparse.Namespace) -> int:
+    from app import catching_model
+
+    if args.what == "catching-ds":
+        path = args.out or catching_model.CATCHING_DS_PATH
+        model, report = catching_model.learn_catching_ds(args.demos, args.seed, path)
+        print(json.dumps({**report, "n_components": model.n_components}, indent=2))
+    else:
+        path = args.out or catching_model.WORKSPACE_PATH
+        workspace = catching_model.learn_workspace(args.samples, args.seed, path)
+        print(json.dumps(dict(workspace.provenance), indent=2))
+    print(f"wrote {path}")
     return 0
 
 
@@ -99,13 +151,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "bench":
         return _bench(args)
     if args.command == "learn":
-        from app.catching_model import CATCHING_DS_PATH, learn_catching_ds
-
-        path = args.out or CATCHING_DS_PATH
-        model, report = learn_catching_ds(args.demos, args.seed, path)
-        print(json.dumps({**report, "n_components": model.n_components}, indent=2))
-        print(f"wrote {path}")
-        return 0
+        return _learn(args)
+    if args.command == "assess":
+        return _assess(args)
     if args.command == "build-assets":
         from app.robot_models import write_assets
 

@@ -135,7 +135,7 @@ class Arm:
         return float(np.clip((np.mean(angles) - _OPEN[0]) / (_CLOSED[0] - _OPEN[0]), 0, 1))
 
 
-_OPEN = np.array([-0.25, 0.1])
+_OPEN = np.array([-0.7, 0.0])
 _CLOSED = np.array([1.35, 1.0])
 
 

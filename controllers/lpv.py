@@ -242,6 +242,14 @@ class SecondOrderLPV(_LPVBase):
         out[:, d:, d:] = self.A2
         return out
 
+    def scheduled_matrices(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A_1(θ) = Σθ^k A_1^k and A_2(θ) = Σθ^k A_2^k at one state (Eq. 3.3.3)."""
+        theta = self.scheduling.weights(np.concatenate([x, xd]))
+        d = self.dim
+        return (theta @ self.A1.reshape(-1, d * d)).reshape(d, d), (
+            theta @ self.A2.reshape(-1, d * d)
+        ).reshape(d, d)
+
     def acceleration(self, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
         """ξ̈ for one state (D,), (D,) or a batch (N, D), (N, D)."""
         xb, single = _as_batch(x, self.dim, "x")

@@ -40,8 +40,19 @@ def _saturate(v: np.ndarray, limit: float) -> np.ndarray:
 
 
 def rotation_error(R: np.ndarray, R_target: np.ndarray) -> np.ndarray:
-    """Rotation vector (world frame) of R Rᵀ_target; zero when R equals R_target."""
-    return Rotation.from_matrix(R @ R_target.T).as_rotvec()
+    """Rotation vector (world frame) of R Rᵀ_target; zero when R equals R_target.
+
+    The closed-form log map (scipy's Rotation costs ~100 µs per call at 500 Hz); near a
+    half turn, where the skew part vanishes, it falls back to scipy.
+    """
+    E = R @ R_target.T
+    cos = float(np.clip(0.5 * (np.trace(E) - 1.0), -1.0, 1.0))
+    skew = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+    if cos < -0.99:
+        return Rotation.from_matrix(E).as_rotvec()
+    sin = float(np.linalg.norm(skew))
+    angle = np.arctan2(sin, cos)
+    return skew * (angle / sin) if sin > 1e-12 else skew
 
 
 def pose_ds_twist(

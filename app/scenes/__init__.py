@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from app.scenes.base import Scene
+from app.scenes.catch import CatchScene
 from app.scenes.reach import ReachScene
 
-SCENES: dict[str, type[Scene]] = {scene.name: scene for scene in (ReachScene,)}
+SCENES: dict[str, type[Scene]] = {scene.name: scene for scene in (ReachScene, CatchScene)}

@@ -44,13 +44,15 @@ class Scene(abc.ABC):
     name: ClassVar[str]
     title: ClassVar[str]
     description: ClassVar[str]
+    joint_leash: ClassVar[float] = 0.02
+    """How far (rad) the servo reference may run ahead of the joints (see JointReference)."""
 
     def __init__(self, seed: int = 0) -> None:
         spec, placements = self.build()
         self.sim = Simulation(spec, placements, seed=seed)
         self.sim.controller = self.control
         self.placements: list[ArmPlacement] = placements
-        self.joint_refs = [JointReference(arm.q) for arm in self.sim.arms]
+        self.joint_refs = [JointReference(arm.q, self.joint_leash) for arm in self.sim.arms]
         self.setup()
         self.on_reset()
 

@@ -1,0 +1,112 @@
+"""Catching controller cost: the whole 500 Hz step and the softness step against COBYLA.
+
+The controller step (perception, prediction, intercept choice, Eq. 3.3.5 with the exact
+softness step, orientation, fingers and the QP IK) is timed inside real headless throws;
+physics is not included. Every softness problem met on the way is recorded and solved
+again by our exact step and by scipy's COBYLA (the thesis' solver, there with a 1 ms
+budget) in the same process, so their ratio is fair. Figures are medians.
+
+Run: ``compliant-ds bench catch --json benchmarks/results/catch.json``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize
+
+import app.catching as catching
+from app.thrown_objects import OBJECTS
+from controllers.soft_catching import maximise_softness, softness_rows
+
+
+def _record_problems(n_throws: int, seed: int) -> tuple[list[float], list[tuple]]:
+    """Controller step times (µs) and the softness problems of ``n_throws`` soft throws."""
+    from app.scenes.catch import CatchScene
+
+    problems: list[tuple] = []
+    original = catching.maximise_softness
+
+    def recording(*args, **kwargs):
+        problems.append((args, kwargs))
+        return original(*args, **kwargs)
+
+    step_times: list[float] = []
+    catching.maximise_softness = recording  # a measurement harness: restored below
+    try:
+        for i in range(n_throws):
+            scene = CatchScene(seed=seed + i)
+            scene.set_object(list(OBJECTS)[i % len(OBJECTS)])
+            controller = scene.catcher
+            timed = controller.step
+
+            def timed_step(*args, timed=timed):
+                start = time.perf_counter_ns()
+                out = timed(*args)
+                step_times.append((time.perf_counter_ns() - start) / 1e3)
+                return out
+
+            controller.step = timed_step
+            for _ in range(250):
+                scene.sim.step()
+            scene.throw(scene.random_throw())
+            while scene.outcome is None and scene.sim.time < 3.0:
+                scene.sim.step()
+    finally:
+        catching.maximise_softness = original
+    return step_times, problems
+
+
+def _cobyla(args: tuple, kwargs: dict) -> float:
+    """The same step by COBYLA: maximise γ̈ under the affine rows and Alg-1-8."""
+    ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params = args[:8]
+    feasible = kwargs.get("position_feasible") or (args[8] if len(args) > 8 else None)
+    rows, a, b = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+    constraints = []
+    for row in rows:
+        constraints.append({"type": "ineq", "fun": lambda s, r=row: r.c + r.d * s[0] - r.lo})
+        constraints.append({"type": "ineq", "fun": lambda s, r=row: r.hi - r.c - r.d * s[0]})
+    if feasible is not None:
+        dt = params.dt
+
+        def inside(s):
+            return 1.0 if feasible(xi + dt * (xi_dot + dt * (a + b * s[0]))) else -1.0
+
+        constraints.append({"type": "ineq", "fun": inside})
+    start = time.perf_counter_ns()
+    minimize(lambda s: -s[0], np.zeros(1), method="COBYLA", constraints=constraints,
+             options={"maxiter": 200, "rhobeg": 10.0})  # fmt: skip
+    return (time.perf_counter_ns() - start) / 1e3
+
+
+def run_catch_benchmark(
+    n_throws: int = 3, seed: int = 0, max_problems: int = 300
+) -> dict[str, Any]:
+    step_times, problems = _record_problems(n_throws, seed)
+    problems = problems[:max_problems]
+    exact = []
+    for args, kwargs in problems:
+        start = time.perf_counter_ns()
+        maximise_softness(*args, **kwargs)
+        exact.append((time.perf_counter_ns() - start) / 1e3)
+    cobyla = [_cobyla(args, kwargs) for args, kwargs in problems]
+    steps = np.array(step_times)
+    return {
+        "controller_step_us_median": float(np.median(steps)),
+        "controller_step_us_p99": float(np.percentile(steps, 99)),
+        "softness_step_us_median": float(np.median(exact)),
+        "cobyla_softness_step_us_median": float(np.median(cobyla)),
+        "speedup_vs_cobyla": float(np.median(cobyla) / np.median(exact)),
+        "softness_problems": len(problems),
+        "controller_steps": int(steps.size),
+    }
+
+
+if __name__ == "__main__":
+    import sys
+
+    from app.cli import main
+
+    sys.exit(main(["bench", "catch", *sys.argv[1:]]))

@@ -1,0 +1,139 @@
+"""Prediction of a thrown object's flight and choice of the feasible intercept point (§3.2.1).
+
+The object flies ballistically: p(t) = p₀ + v₀(t - t₀) + g(t - t₀)²/2 with gravity known.
+Given noisy positions (240 Hz motion capture), p₀ and v₀ are the linear least-squares fit
+over every measurement since the throw was first seen; the fit is redone at every new
+measurement. Prediction starts once the object has flown ``start_distance`` (the thesis
+used the first 0.4 m of the flight). Aerodynamic drag is neglected: over 0.5 s for the
+objects of the demo it moves the path by a few millimetres.
+
+The intercept point is a point of the predicted path inside the workspace model, reached
+no sooner than ``min_time_to_go``; the first one is the feasible point closest to the hand,
+later ones the feasible point closest to the previous intercept point (so it moves little
+as the prediction improves, as in §3.5).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+@dataclasses.dataclass(frozen=True)
+class PredictionParams:
+    start_distance: float = 0.4  # m of flight before the first prediction
+    horizon: float = 1.0  # s of predicted path searched for an intercept point
+    resolution: float = 0.005  # s between candidate points
+    min_time_to_go: float = 0.03  # s: closer than this, the intercept point is frozen
+
+    def __post_init__(self) -> None:
+        for name in ("start_distance", "horizon", "resolution", "min_time_to_go"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a non-negative number, got {value}")
+        if self.resolution <= 0 or self.horizon <= 0:
+            raise ValueError("horizon and resolution must be positive")
+
+
+class Intercept(NamedTuple):
+    """The chosen intercept point and when the object will be there (absolute time)."""
+
+    position: np.ndarray
+    time: float
+
+
+class BallisticPredictor:
+    """Least-squares ballistic fit to the measurements of one throw."""
+
+    def __init__(self, params: PredictionParams | None = None, gravity=GRAVITY) -> None:
+        self.params = params or PredictionParams()
+        self.gravity = np.asarray(gravity, dtype=float)
+        self.reset()
+
+    def reset(self) -> None:
+        self._first: tuple[float, np.ndarray] | None = None
+        self._last_time = -np.inf
+        # Normal equations of the fit, accumulated: [n, Στ, Στ²] and [Σy, Στy] with
+        # y = p - gτ²/2, so each refit costs O(1) however long the flight.
+        self._moments = np.zeros(3)
+        self._sums = np.zeros((2, 3))
+        self._fit: tuple[float, np.ndarray, np.ndarray] | None = None
+        self.n_measurements = 0
+        self.updates = 0
+
+    @property
+    def ready(self) -> bool:
+        return self._fit is not None
+
+    def add(self, t: float, position: np.ndarray) -> bool:
+        """Add a measurement; returns True when the prediction was (re)computed."""
+        position = np.asarray(position, dtype=float)
+        if position.shape != (3,) or not np.all(np.isfinite(position)) or not np.isfinite(t):
+            raise ValueError("a measurement needs a finite time and a finite 3-D position")
+        if t <= self._last_time:
+            raise ValueError("measurements must come in increasing time")
+        self._last_time = float(t)
+        if self._first is None:
+            self._first = (float(t), position.copy())
+        t0, p_first = self._first
+        tau = float(t) - t0
+        y = position - 0.5 * tau * tau * self.gravity
+        self._moments += (1.0, tau, tau * tau)
+        self._sums[0] += y
+        self._sums[1] += tau * y
+        self.n_measurements += 1
+        if np.linalg.norm(position - p_first) < self.params.start_distance:
+            return False
+        n, s1, s2 = self._moments
+        det = n * s2 - s1 * s1
+        if det <= 1e-12:
+            return False
+        p0 = (s2 * self._sums[0] - s1 * self._sums[1]) / det
+        v0 = (n * self._sums[1] - s1 * self._sums[0]) / det
+        self._fit = (t0, p0, v0)
+        self.updates += 1
+        return True
+
+    def state(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Predicted position, velocity and acceleration at time(s) t."""
+        if self._fit is None:
+            raise RuntimeError("no prediction yet: the object has not flown far enough")
+        t0, p0, v0 = self._fit
+        tau = np.asarray(t, dtype=float) - t0
+        tau_col = tau[..., None]
+        position = p0 + v0 * tau_col + 0.5 * self.gravity * tau_col**2
+        velocity = v0 + self.gravity * tau_col
+        return position, velocity, np.broadcast_to(self.gravity, position.shape)
+
+    def path(self, now: float) -> tuple[np.ndarray, np.ndarray]:
+        """Candidate times and positions over the prediction horizon from ``now``."""
+        times = now + np.arange(0.0, self.params.horizon, self.params.resolution)
+        return times, self.state(times)[0]
+
+    def choose_intercept(
+        self,
+        now: float,
+        feasible: Callable[[np.ndarray], np.ndarray],
+        hand: np.ndarray,
+        previous: Intercept | None,
+    ) -> Intercept | None:
+        """The feasible point of the predicted path nearest the previous intercept point (or,
+        for the first choice, nearest the hand); None if the path misses the workspace."""
+        if previous is not None and previous.time - now < self.params.min_time_to_go:
+            return previous
+        times, points = self.path(now + self.params.min_time_to_go)
+        if previous is not None:  # the previous time is a candidate too: no grid ratchet
+            times = np.append(times, previous.time)
+            points = np.vstack([points, self.state(previous.time)[0]])
+        inside = np.asarray(feasible(points), dtype=bool)
+        if not np.any(inside):
+            return None
+        anchor = previous.position if previous is not None else np.asarray(hand, dtype=float)
+        candidates = np.flatnonzero(inside)
+        best = candidates[np.argmin(np.linalg.norm(points[candidates] - anchor, axis=1))]
+        return Intercept(points[best].copy(), float(times[best]))
