@@ -287,7 +287,7 @@ class CatchingController:
             )
             step = maximise_softness(
                 self.ds, xi, xi_dot, obj, self.gamma, self.gamma_dot, limits, p.softness,
-                lambda local: bool(self.feasible(local + origin)[0]),
+                lambda local: self.feasible(local + origin),
             )  # fmt: skip
             self.gamma, self.gamma_dot = step.gamma, step.gamma_dot
             xi_ddot = step.xi_ddot

@@ -58,6 +58,9 @@ class SoftnessParams:
             raise ValueError("dt must be positive")
 
 
+WORKSPACE_SAMPLES = 17  # samples of the γ̈ interval before bisecting for Alg-1-8
+
+
 class ObjectState(NamedTuple):
     """Object position, velocity and acceleration in the intercept frame (ξ°, ξ̇°, ξ̈°)."""
 
@@ -126,7 +129,7 @@ class SoftnessStep(NamedTuple):
     gamma: float  # γ[i+1]
     gamma_dot: float  # γ̇[i+1]
     xi_ddot: np.ndarray  # ξ̈[i+1]
-    binding: str  # which constraint set γ̈ ("alg-1-1", "alg-1-7", "workspace", ...)
+    binding: str  # which constraint set γ̈ ("alg-1-1", "alg-1-7 z", "workspace", ...)
     dropped: tuple[str, ...]  # constraints that could not be met and were given up
 
 
@@ -161,10 +164,11 @@ def softness_rows(
         AffineRow(gamma_dot, dt, -params.upsilon, params.upsilon, "alg-1-2"),
     ]
     v0, v1 = xi_dot + dt * a, dt * b
-    for axis in range(3):
+    for axis in range(a.shape[0]):
         vmax, amax = limits.velocity[axis], limits.acceleration[axis]
-        rows.append(AffineRow(v0[axis], v1[axis], -vmax, vmax, "alg-1-6"))
-        rows.append(AffineRow(a[axis], b[axis], -amax, amax, "alg-1-7"))
+        label = "xyz"[axis] if axis < 3 else str(axis)
+        rows.append(AffineRow(v0[axis], v1[axis], -vmax, vmax, f"alg-1-6 {label}"))
+        rows.append(AffineRow(a[axis], b[axis], -amax, amax, f"alg-1-7 {label}"))
     return rows, a, b
 
 
@@ -184,12 +188,13 @@ def maximise_softness(
     gamma_dot: float,
     limits: CartesianLimits,
     params: SoftnessParams,
-    position_feasible: Callable[[np.ndarray], bool] | None = None,
-    bisection_steps: int = 30,
+    position_feasible: Callable[[np.ndarray], np.ndarray] | None = None,
+    bisection_steps: int = 20,
 ) -> SoftnessStep:
-    """The γ̈ of Table 3.1, exactly: interval intersection, then bisection for Alg-1-8.
+    """The γ̈ of Table 3.1, exactly: interval intersection, then a line search for Alg-1-8.
 
-    ``position_feasible`` tests a hand position in the intercept frame (Alg-1-8).
+    ``position_feasible`` tests hand positions (N, 3) in the intercept frame (Alg-1-8) and
+    returns N booleans.
     """
     rows, a, b = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
     lo, hi = -np.inf, np.inf
@@ -211,15 +216,20 @@ def maximise_softness(
         high_name = "hold"
     choice, binding = hi, high_name
 
-    def position(s: float) -> np.ndarray:
-        return xi + params.dt * (xi_dot + params.dt * (a + b * s))
+    def positions(s: np.ndarray) -> np.ndarray:
+        return xi + params.dt * (xi_dot + params.dt * (a + np.outer(s, b)))
 
-    if position_feasible is not None and not position_feasible(position(hi)):
-        if position_feasible(position(lo)):
-            feasible, infeasible = lo, hi
+    if position_feasible is not None and not position_feasible(positions(np.array([hi])))[0]:
+        # ξ[i+1] moves along a line as γ̈ varies: scan it, then bisect above the largest
+        # feasible sample (the workspace need not be convex along that line).
+        samples = np.linspace(lo, hi, WORKSPACE_SAMPLES)
+        inside = np.asarray(position_feasible(positions(samples)), dtype=bool)
+        if np.any(inside):
+            j = int(np.flatnonzero(inside)[-1])
+            feasible, infeasible = samples[j], samples[j + 1]
             for _ in range(bisection_steps):
                 mid = 0.5 * (feasible + infeasible)
-                if position_feasible(position(mid)):
+                if position_feasible(positions(np.array([mid])))[0]:
                     feasible = mid
                 else:
                     infeasible = mid

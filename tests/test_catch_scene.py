@@ -1,0 +1,112 @@
+"""The catch scene headless, through the server, and its assessment and benchmark."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from app.catch_assessment import run_trial
+from app.cli import main
+from app.scenes.catch import CatchScene
+from app.server import DemoServer
+from app.thrown_objects import OBJECTS, ballistic_throw
+from tests.test_server import wait_for
+from tests.viser_client import ViserTestClient
+
+
+@pytest.mark.parametrize("name", list(OBJECTS))
+def test_a_seeded_soft_catch_succeeds_for_each_object(name: str) -> None:
+    row = run_trial(seed=1, object_name=name, mode="soft")
+    assert row["success"], row
+    assert 0.05 < row["gamma_at_intercept"] < 1.0
+    assert row["intercept_error_m"] < 0.08
+    assert row["intercept_updates"] > 20
+
+
+def test_a_throw_that_misses_the_workspace_leaves_the_arm_still() -> None:
+    scene = CatchScene(seed=0)
+    q0 = scene.sim.arms[0].q.copy()
+    base = scene.base
+    # Far to the side of the robot, well outside its reach.
+    scene.throw(ballistic_throw(base + [1.8, 2.5, 0.5], base + [0.0, 3.5, 0.2], 0.5))
+    for _ in range(600):
+        scene.sim.step()
+    assert scene.catcher.telemetry.intercept is None
+    assert np.max(np.abs(scene.sim.arms[0].q - q0)) < 0.02
+    assert scene.sim.is_finite()
+
+
+def test_bad_throws_are_refused_and_absurd_speeds_clamped() -> None:
+    scene = CatchScene(seed=0)
+    palm = scene.sim.arms[0].site_pose().position
+    with pytest.raises(ValueError, match="finite"):
+        scene.throw(
+            ballistic_throw(palm + [1.5, 0, 0], palm, 0.4)._replace(
+                velocity=np.array([np.nan, 0, 0])
+            )
+        )
+    with pytest.raises(ValueError, match="inside the robot|away from the hand"):
+        scene.throw(ballistic_throw(scene.base + [0.02, 0.0, 0.3], palm, 0.4))
+    scene.throw(
+        ballistic_throw(palm + [1.5, 0, 0], palm, 0.4)._replace(velocity=np.array([-90.0, 0, 0]))
+    )
+    _, velocity = scene.object_state()
+    assert np.linalg.norm(velocity) <= 8.0 + 1e-9
+    assert "clamped" in scene.message
+    for _ in range(400):
+        scene.sim.step()
+    assert scene.sim.is_finite()
+
+
+def test_catch_scene_through_the_server() -> None:
+    server = DemoServer(scene="catch", port=0).start()
+    client = ViserTestClient(server.port)
+    try:
+        assert wait_for(lambda: len(server.server.get_clients()) == 1)
+        scene = server.app.scene
+        assert isinstance(scene, CatchScene)
+        client.set_gui_value(scene.controls["gamma0"], 1.5)  # outside (0, 1): refused
+        client.click(scene.controls["throw"])
+        assert wait_for(lambda: scene.throw_time is not None)
+        assert wait_for(lambda: scene.outcome is not None, timeout=30.0)
+        assert scene.caught + scene.missed == 1
+        assert scene.catcher.params.softness.gamma0 == pytest.approx(0.2)
+        client.set_gui_value(scene.controls["object"], "toy")
+        assert wait_for(lambda: scene.object_name == "toy")
+        assert scene.sim.is_finite()
+    finally:
+        client.close()
+        server.stop()
+
+
+def test_assess_catch_writes_the_summary(tmp_path, capsys) -> None:
+    out = tmp_path / "catch.json"
+    args = ["assess", "catch", "--trials", "1", "--object", "ball", "--json", str(out)]
+    assert main([*args, "--workers", "1"]) == 0
+    result = json.loads(out.read_text())
+    for mode in ("soft", "hard"):
+        summary = result["summary"][mode]
+        for key in (
+            "success_rate",
+            "gamma_at_intercept_mean",
+            "intercept_error_m_median",
+            "relative_speed_at_intercept_median",
+        ):
+            assert key in summary
+        assert "ball" in summary["objects"]
+    assert len(result["trials"]) == 2
+    assert "Soft catching success" in capsys.readouterr().out
+
+
+def test_bench_catch_reports_the_step_costs(tmp_path) -> None:
+    out = tmp_path / "bench.json"
+    assert main(["bench", "catch", "--throws", "1", "--json", str(out)]) == 0
+    figures = json.loads(out.read_text())
+    for key in (
+        "controller_step_us_median",
+        "softness_step_us_median",
+        "cobyla_softness_step_us_median",
+    ):
+        assert figures[key] > 0
