@@ -47,7 +47,7 @@ def test_bad_throws_are_refused_and_absurd_speeds_clamped() -> None:
                 velocity=np.array([np.nan, 0, 0])
             )
         )
-    with pytest.raises(ValueError, match="inside the robot|away from the hand"):
+    with pytest.raises(ValueError, match=r"inside the robot|away from the hand"):
         scene.throw(ballistic_throw(scene.base + [0.02, 0.0, 0.3], palm, 0.4))
     scene.throw(
         ballistic_throw(palm + [1.5, 0, 0], palm, 0.4)._replace(velocity=np.array([-90.0, 0, 0]))

@@ -60,7 +60,7 @@ def test_proposition_1_on_the_1d_example_of_eq_3_3_10(kind) -> None:
     for gamma_scale in (0.2, 0.5, 0.8):
         xi, xi_dot = np.array([2.0]), np.array([0.0])
         dt = 1e-4
-        steps = int(round(t_star / dt))
+        steps = round(t_star / dt)
         for i in range(steps):
             t = i * dt
             obj = ObjectState(
