@@ -67,6 +67,19 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--seed", type=int, default=0)
     learn.add_argument("--out", type=Path, help="where to write the model (default: assets/)")
 
+    rec = sub.add_parser("record", help="record a screencast offscreen (OSMesa) to MP4")
+    rec.add_argument("--scene", type=_scene, required=True, help=f"one of {sorted(SCENES)}")
+    rec.add_argument("--seconds", type=float, required=True)
+    rec.add_argument("--out", type=Path, required=True, help="the .mp4 file to write")
+    rec.add_argument("--width", type=int, default=640)
+    rec.add_argument("--height", type=int, default=480)
+    rec.add_argument("--fps", type=int, default=30)
+    rec.add_argument("--script", type=Path, help="JSON list of timed actions")
+    rec.add_argument("--shadows", action="store_true", help="shadows and multisampling")
+    rec.add_argument("--camera", default="Oblique", help="a camera preset of the scene")
+    rec.add_argument("--seed", type=int, default=0)
+    rec.add_argument("--png", type=Path, help="also save the last frame as a PNG picture")
+
     sub.add_parser("build-assets", help="regenerate the MJCF models in assets/")
     return parser
 
@@ -93,6 +106,22 @@ def _assess(args: argparse.Namespace) -> int:
     result = assess(args.trials, args.seed, objects, modes, args.noise, args.workers)
     print(format_table(result))
     _write_json(args.json, result)
+    return 0
+
+
+def _record(args: argparse.Namespace) -> int:
+    from app.recording import RecordingParams, load_script, record
+
+    try:
+        params = RecordingParams(
+            args.seconds, args.width, args.height, args.fps, args.shadows, args.camera
+        )
+        script = None if args.script is None else load_script(args.script)
+        path = record(args.scene, params, args.out, script, args.seed, args.png)
+    except ValueError as error:
+        print(f"compliant-ds record: error: {error}", file=sys.stderr)
+        return 2
+    print(f"wrote {path} ({params.n_frames} frames, {params.width}x{params.height})")
     return 0
 
 
@@ -154,6 +183,8 @@ def main(argv: list[str] | None = None) -> int:
         return _learn(args)
     if args.command == "assess":
         return _assess(args)
+    if args.command == "record":
+        return _record(args)
     if args.command == "build-assets":
         from app.robot_models import write_assets
 

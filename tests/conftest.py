@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import app  # noqa: F401  first: it selects MuJoCo's offscreen GL backend (OSMesa)
+
+# isort: split
 import mujoco
 import numpy as np
 import pytest

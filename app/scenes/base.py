@@ -88,6 +88,14 @@ class Scene(abc.ABC):
     def update_view(self, server: object) -> None:
         """Refresh scene-specific overlays; called from the physics loop at render rate."""
 
+    def script_actions(self) -> dict[str, Callable[..., None]]:
+        """Named actions a recording script may call (keyword arguments from the script)."""
+        return {"reset": self.reset}
+
+    def default_script(self) -> list[dict[str, object]]:
+        """The actions of a recording made without a script: something worth watching."""
+        return []
+
     def camera_presets(self) -> dict[str, CameraPreset]:
         base = np.array(self.placements[0].base_position)
         centre = base + np.array([0.35, 0.0, 0.5])

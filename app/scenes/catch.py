@@ -26,7 +26,7 @@ from app.catching import (
 from app.catching_model import load_catching_ds, load_catching_workspace
 from app.commands import finite_vector, in_range
 from app.scene_builder import ArmPlacement, attach_arm, world_spec
-from app.scenes.base import Scene, SceneChange, SceneGui
+from app.scenes.base import CameraPreset, Scene, SceneChange, SceneGui
 from app.simulation import Simulation
 from app.thrown_objects import OBJECTS, Throw, add_thrown_objects, random_throw
 
@@ -122,6 +122,40 @@ class CatchScene(Scene):
         self.catcher.start_throw()
         self.throw_time = self.sim.time
         self.outcome = None
+
+    def camera_presets(self) -> dict[str, CameraPreset]:
+        # The throw comes along +x: look across its path at the hand.
+        centre = self.base + np.array([0.8, 0.0, 0.75])
+        return {
+            "Oblique": CameraPreset(tuple(centre + [-0.3, -1.5, 0.35]), tuple(centre)),
+            "Side": CameraPreset(tuple(centre + [0.0, -2.6, 0.1]), tuple(centre)),
+            "Thrower": CameraPreset(tuple(centre + [2.2, -0.6, 0.4]), tuple(centre)),
+            "Top": CameraPreset(tuple(centre + [0.01, 0.0, 2.8]), tuple(centre)),
+        }
+
+    def script_actions(self) -> dict:
+        return {
+            **super().script_actions(),
+            "throw": self.scripted_throw,
+            "object": self.set_object,
+            "mode": self.set_mode,
+        }
+
+    def default_script(self) -> list[dict[str, object]]:
+        return [{"t": 0.4, "action": "throw"}]
+
+    def scripted_throw(self, position=None, velocity=None) -> None:
+        """Script action: a random throw, or one from ``position`` with ``velocity``."""
+        if position is None and velocity is None:
+            self.throw(self.random_throw())
+            return
+        p = finite_vector(position, 3, "throw position")
+        self.throw(Throw(p, finite_vector(velocity, 3, "throw velocity"), p, 0.0))
+
+    def set_mode(self, mode: str) -> None:
+        if mode not in ("soft", "hard"):
+            raise ValueError(f"mode must be 'soft' or 'hard', got {mode!r}")
+        self.catcher.set_params(dataclasses.replace(self.catcher.params, mode=mode))
 
     def random_throw(self) -> Throw:
         return random_throw(self.sim.rng, self.base, self.aim)

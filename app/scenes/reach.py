@@ -66,6 +66,21 @@ class ReachScene(Scene):
         self.target_position = self.base + offset
         self.target_rotation = np.asarray(rotation, dtype=float)
 
+    def move_target(self, x: float, y: float, z: float) -> None:
+        """Script action: the target to (x, y, z) (world, m), orientation unchanged."""
+        self.set_target(finite_vector((x, y, z), 3, "target position"), self.target_rotation)
+        self.target_version += 1
+
+    def script_actions(self) -> dict:
+        return {**super().script_actions(), "target": self.move_target}
+
+    def default_script(self) -> list[dict[str, object]]:
+        x, y, z = self.target_position
+        return [
+            {"t": 0.3, "action": "target", "x": x + 0.15, "y": y - 0.3, "z": z + 0.15},
+            {"t": 1.8, "action": "target", "x": x - 0.1, "y": y + 0.25, "z": z - 0.1},
+        ]
+
     def control(self, sim: Simulation) -> None:
         arm = sim.arms[0]
         x, R = arm.site_pose()

@@ -1,0 +1,204 @@
+"""Offscreen screencasts: `compliant-ds record` and the browser's Record button.
+
+A scene runs headless while MuJoCo renders it offscreen (OSMesa by default, see
+`app.offscreen_gl`) from one of the scene's camera presets; a script of timed actions
+(``[{"t": 1.0, "action": "throw"}, ...]``, actions named by the scene) makes the
+screencast reproducible. Frames go to H.264 MP4 through imageio-ffmpeg. The file is
+written under a temporary name next to the target and renamed at the end, so a failed or
+interrupted recording leaves nothing half-written behind.
+
+Defaults favour speed: no shadows, no reflections, no multisampling (about 160 frames per
+second at 640x480 on a laptop CPU); ``shadows=True`` turns them back on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import imageio.v2 as imageio
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from app.scenes import SCENES
+from app.scenes.base import CameraPreset, Scene
+
+
+@dataclasses.dataclass(frozen=True)
+class RecordingParams:
+    seconds: float
+    width: int = 640
+    height: int = 480
+    fps: int = 30
+    shadows: bool = False
+    camera: str = "Oblique"
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.seconds) and 0 < self.seconds <= 600):
+            raise ValueError(f"seconds must lie in (0, 600], got {self.seconds}")
+        for name, low, high in (("width", 64, 3840), ("height", 64, 2160), ("fps", 1, 120)):
+            value = getattr(self, name)
+            if not low <= value <= high:
+                raise ValueError(f"{name} must lie in [{low}, {high}], got {value}")
+        if self.width % 2 or self.height % 2:
+            raise ValueError("H.264 needs an even width and height")
+
+    @property
+    def n_frames(self) -> int:
+        return max(1, round(self.seconds * self.fps))
+
+
+@dataclasses.dataclass(frozen=True)
+class ScriptedAction:
+    t: float
+    action: str
+    args: dict[str, Any]
+
+
+def parse_script(entries: Sequence[dict[str, Any]], scene: Scene) -> list[ScriptedAction]:
+    """Validate a script against the scene's actions; sorted by time."""
+    known = scene.script_actions()
+    actions = []
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict) or "t" not in entry or "action" not in entry:
+            raise ValueError(f"script entry {i} needs 't' and 'action': {entry!r}")
+        t = float(entry["t"])
+        if not math.isfinite(t) or t < 0:
+            raise ValueError(f"script entry {i}: t must be a finite time >= 0, got {t}")
+        name = entry["action"]
+        if name not in known:
+            raise ValueError(
+                f"script entry {i}: scene {scene.name!r} has no action {name!r}; "
+                f"it has {sorted(known)}"
+            )
+        args = {k: v for k, v in entry.items() if k not in ("t", "action")}
+        actions.append(ScriptedAction(t, name, args))
+    return sorted(actions, key=lambda a: a.t)
+
+
+def load_script(path: Path) -> list[dict[str, Any]]:
+    try:
+        entries = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise ValueError(f"cannot read the script {path}: {error}") from error
+    if not isinstance(entries, list):
+        raise ValueError(f"{path}: a script is a JSON list of actions")
+    return entries
+
+
+def camera_from_preset(preset: CameraPreset) -> mujoco.MjvCamera:
+    """A free MuJoCo camera looking from ``preset.position`` at ``preset.look_at``."""
+    camera = mujoco.MjvCamera()
+    offset = np.asarray(preset.position, dtype=float) - np.asarray(preset.look_at, dtype=float)
+    camera.lookat[:] = preset.look_at
+    camera.distance = float(np.linalg.norm(offset))
+    camera.azimuth = float(np.degrees(np.arctan2(offset[1], offset[0]))) + 180.0
+    camera.elevation = -float(np.degrees(np.arcsin(offset[2] / camera.distance)))
+    return camera
+
+
+class FrameRenderer:
+    """Offscreen frames of a scene's simulation."""
+
+    def __init__(self, scene: Scene, params: RecordingParams) -> None:
+        model = scene.sim.model
+        model.vis.quality.offsamples = 4 if params.shadows else 0
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, params.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, params.height)
+        self.scene = scene
+        self.shadows = params.shadows
+        self.renderer = mujoco.Renderer(model, params.height, params.width)
+        presets = scene.camera_presets()
+        if params.camera not in presets:
+            raise ValueError(f"unknown camera {params.camera!r}; choose one of {sorted(presets)}")
+        self.camera = camera_from_preset(presets[params.camera])
+
+    def render(self) -> np.ndarray:
+        self.renderer.update_scene(self.scene.sim.data, self.camera)
+        flags = self.renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.shadows
+        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = self.shadows
+        return self.renderer.render()
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+def _check_output(out: Path) -> Path:
+    out = Path(out)
+    if out.suffix.lower() != ".mp4":
+        raise ValueError(f"the output must be an .mp4 file, got {out}")
+    directory = out.parent.resolve()
+    if not directory.is_dir():
+        raise ValueError(f"the output directory {directory} does not exist")
+    if not os.access(directory, os.W_OK):
+        raise ValueError(f"the output directory {directory} is not writable")
+    return out
+
+
+def write_mp4(frames, out: Path, fps: int, n_frames: int | None = None) -> Path:
+    """Encode frames (an iterable of HxWx3 uint8) to ``out`` atomically."""
+    out = _check_output(out)
+    fd, tmp_name = tempfile.mkstemp(suffix=".mp4", prefix=f".{out.stem}-", dir=out.parent)
+    os.close(fd)
+    try:
+        writer = imageio.get_writer(
+            tmp_name, fps=fps, codec="libx264", quality=7, macro_block_size=1,
+            ffmpeg_log_level="error", pixelformat="yuv420p",
+        )  # fmt: skip
+        try:
+            for frame in tqdm(frames, total=n_frames, desc=f"recording {out.name}", unit="frame"):
+                writer.append_data(frame)
+        finally:
+            writer.close()
+        os.replace(tmp_name, out)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+    return out
+
+
+def record(
+    scene_name: str,
+    params: RecordingParams,
+    out: Path,
+    script: Sequence[dict[str, Any]] | None = None,
+    seed: int = 0,
+    still: Path | None = None,
+) -> Path:
+    """Run ``scene_name`` for ``params.seconds`` with the script, write the MP4 (and the
+    last frame to ``still`` as a PNG, if given)."""
+    if scene_name not in SCENES:
+        raise ValueError(f"unknown scene {scene_name!r}; choose one of {sorted(SCENES)}")
+    _check_output(out)
+    scene = SCENES[scene_name](seed=seed)
+    actions = parse_script(scene.default_script() if script is None else script, scene)
+    renderer = FrameRenderer(scene, params)
+
+    def frames():
+        pending = list(actions)
+        for i in range(params.n_frames):
+            frame_time = i / params.fps
+            while scene.sim.time < frame_time - 1e-9:
+                while pending and pending[0].t <= scene.sim.time:
+                    action = pending.pop(0)
+                    scene.script_actions()[action.action](**action.args)
+                scene.sim.step()
+            last[0] = renderer.render()
+            yield last[0]
+
+    last: list[np.ndarray | None] = [None]
+    try:
+        path = write_mp4(frames(), out, params.fps, params.n_frames)
+    finally:
+        renderer.close()
+    if still is not None and last[0] is not None:
+        imageio.imwrite(still, last[0])
+    return path

@@ -1,0 +1,80 @@
+"""Offscreen recording (OSMesa) and headless smoke tests of every scene."""
+
+from __future__ import annotations
+
+import json
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+
+from app.cli import main
+from app.scenes import SCENES
+
+
+@pytest.mark.parametrize("scene", sorted(SCENES))
+def test_a_3_second_recording_of_each_scene_decodes(scene, tmp_path) -> None:
+    out = tmp_path / f"{scene}.mp4"
+    args = ["record", "--scene", scene, "--seconds", "3", "--out", str(out)]
+    assert main([*args, "--width", "320", "--height", "240", "--fps", "20"]) == 0
+    frames = [frame for frame in imageio.get_reader(out, format="FFMPEG")]
+    assert len(frames) == 60
+    assert frames[0].shape == (240, 320, 3)
+    assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).mean() > 0.5, "nothing moved"
+    assert [p.name for p in tmp_path.iterdir()] == [out.name]  # no temporary file left
+
+
+def test_a_script_drives_the_recording(tmp_path) -> None:
+    script = tmp_path / "script.json"
+    script.write_text(json.dumps([{"t": 0.2, "action": "object", "name": "toy"},
+                                  {"t": 0.3, "action": "throw"}]))  # fmt: skip
+    out = tmp_path / "toy.mp4"
+    args = ["record", "--scene", "catch", "--seconds", "1", "--out", str(out), "--fps", "10"]
+    assert main([*args, "--script", str(script), "--png", str(tmp_path / "last.png")]) == 0
+    assert sum(1 for _ in imageio.get_reader(out, format="FFMPEG")) == 10
+    assert (tmp_path / "last.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--scene", "catch", "--seconds", "0"], "seconds"),
+        (["--scene", "catch", "--seconds", "1", "--width", "321"], "even"),
+        (["--scene", "catch", "--seconds", "1", "--out-dir", "/nonexistent/dir"], "directory"),
+        (["--scene", "catch", "--seconds", "1", "--bad-script"], "no action"),
+    ],
+)
+def test_bad_recording_requests_fail_cleanly(extra, message, tmp_path, capsys) -> None:
+    out = tmp_path / "x.mp4"
+    if "--out-dir" in extra:
+        extra = extra[:-2]
+        out = tmp_path / "missing" / "x.mp4"
+    if "--bad-script" in extra:
+        script = tmp_path / "s.json"
+        script.write_text(json.dumps([{"t": 0.1, "action": "fly"}]))
+        extra = [*extra[:-1], "--script", str(script)]
+    assert main(["record", *extra, "--out", str(out)]) != 0
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+    assert all(p.suffix != ".mp4" for p in tmp_path.rglob("*"))
+
+
+def test_an_unknown_scene_is_refused(tmp_path) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["record", "--scene", "juggle", "--seconds", "1", "--out", str(tmp_path / "x.mp4")])
+    assert exit_info.value.code != 0
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_every_scene_runs_headless_with_its_controllers(name) -> None:
+    scene = SCENES[name](seed=3)
+    for action in scene.default_script():
+        for _ in range(round(action["t"] / scene.sim.control_dt) - scene.sim.control_steps):
+            scene.sim.step()
+        args = {k: v for k, v in action.items() if k not in ("t", "action")}
+        scene.script_actions()[action["action"]](**args)
+    ctrl = scene.sim.data.ctrl.copy()
+    for _ in range(1000):  # two seconds with the controllers active
+        scene.sim.step()
+        assert scene.sim.is_finite()
+    assert not np.allclose(scene.sim.data.ctrl, ctrl), "the controllers produced no commands"
