@@ -202,3 +202,42 @@ def record(
     if still is not None and last[0] is not None:
         imageio.imwrite(still, last[0])
     return path
+
+
+class LiveRecorder:
+    """Records the live simulation of the browser demo (the Record button).
+
+    Frames are rendered on the physics thread (the OpenGL context lives there) whenever
+    simulated time passes the next frame time; `finish` encodes them to MP4 bytes.
+    """
+
+    MAX_SECONDS = 60.0
+
+    def __init__(self, scene: Scene, params: RecordingParams | None = None) -> None:
+        self.params = params or RecordingParams(seconds=self.MAX_SECONDS, fps=20)
+        self.scene = scene
+        self.renderer = FrameRenderer(scene, self.params)
+        self.frames: list[np.ndarray] = []
+        self.start_time = scene.sim.time
+        self._next = scene.sim.time
+
+    @property
+    def full(self) -> bool:
+        return len(self.frames) >= self.params.n_frames
+
+    def capture(self) -> None:
+        """Render a frame if one is due (call after every physics tick)."""
+        time_now = self.scene.sim.time
+        if time_now + 1e-9 < self._next or self.full:
+            return
+        self.frames.append(self.renderer.render())
+        self._next = time_now + 1.0 / self.params.fps
+
+    def finish(self) -> bytes:
+        """Stop, encode and return the MP4 file's bytes (empty if no frame was taken)."""
+        self.renderer.close()
+        if not self.frames:
+            return b""
+        with tempfile.TemporaryDirectory() as directory:
+            path = write_mp4(self.frames, Path(directory) / "live.mp4", self.params.fps)
+            return path.read_bytes()

@@ -12,6 +12,7 @@ Every browser connected to the server sees and drives the same simulation.
 
 from __future__ import annotations
 
+import collections
 import logging
 import threading
 import time
@@ -22,6 +23,7 @@ from mjviser import ViserMujocoScene
 
 from app import commands as cmd
 from app.demo_app import DemoApp
+from app.recording import LiveRecorder
 from app.runtime import SPEED_MAX, SPEED_MIN
 from app.scenes import SCENES
 from app.scenes.base import Scene, SceneGui
@@ -51,6 +53,11 @@ class DemoServer:
         self._scene_folder = None
         self._spring_line = None
         self.frames_rendered = 0
+        self.recorder: LiveRecorder | None = None
+        self.last_recording = b""
+        self._recording_client: viser.ClientHandle | None = None
+        # Record-button presses, handled on the physics thread (it owns the GL context).
+        self._record_presses: collections.deque[viser.ClientHandle | None] = collections.deque()
         self._build_global_gui()
         self.app.scene_loaded.append(self._show_scene)
         self._show_scene(self.app.scene)
@@ -97,6 +104,9 @@ class DemoServer:
             self.readout = gui.add_markdown("t = 0.00 s · real-time factor —")
         with gui.add_folder("View"):
             self.camera = gui.add_dropdown("Camera", list(self.app.scene.camera_presets()))
+            self.record_button = gui.add_button("Record", icon=viser.Icon.VIDEO)
+            self.record_status = gui.add_markdown("Record the live scene as an MP4 download.")
+        self.record_button.on_click(lambda e: self._record_presses.append(e.client))
         with gui.add_folder("Scene"):
             self.scene_selector = gui.add_dropdown(
                 "Scene", list(SCENES), initial_value=self.app.scene.name
@@ -136,6 +146,8 @@ class DemoServer:
     # -- the scene in the browser ------------------------------------------------------------
     def _show_scene(self, scene: Scene) -> None:
         """(Re)build the 3-D scene and the scene's panel; runs on the physics thread."""
+        if self.recorder is not None:  # the recording belongs to the old scene's model
+            self._finish_recording()
         with self.server.atomic():
             self.server.scene.reset()
             if self._scene_folder is not None:
@@ -214,6 +226,7 @@ class DemoServer:
                 self.app.tick()
                 for message in self.app.errors[errors_before:]:
                     self._notify(None, "Simulation", message)
+                self._handle_recording()
                 now = time.monotonic()
                 if now >= next_render:
                     self._render()
@@ -225,6 +238,34 @@ class DemoServer:
                 log.exception("physics loop error; resetting the scene")
                 self.app.scene.reset()
             time.sleep(min(self.app.runtime.time_to_next_step(), 0.005))
+
+    # -- the Record button --------------------------------------------------------------------
+    def _handle_recording(self) -> None:
+        while self._record_presses:
+            client = self._record_presses.popleft()
+            if self.recorder is None:
+                self.recorder = LiveRecorder(self.app.scene)
+                self._recording_client = client
+                self.record_button.label = "Stop recording"
+                self.record_status.content = "Recording… press again to stop and download."
+            else:
+                self._finish_recording()
+        if self.recorder is not None:
+            self.recorder.capture()
+            if self.recorder.full:
+                self._finish_recording()
+
+    def _finish_recording(self) -> None:
+        recorder, client = self.recorder, self._recording_client
+        assert recorder is not None
+        self.last_recording = recorder.finish()
+        self.recorder = self._recording_client = None
+        self.record_button.label = "Record"
+        seconds = len(recorder.frames) / recorder.params.fps
+        self.record_status.content = f"Last recording: {seconds:.1f} s."
+        if self.last_recording and client is not None:
+            name = f"compliant-ds-{self.app.scene.name}-{time.strftime('%Y%m%d-%H%M%S')}.mp4"
+            client.send_file_download(name, self.last_recording)
 
     def start(self) -> DemoServer:
         self._thread = threading.Thread(target=self._loop, name="physics", daemon=True)

@@ -120,3 +120,13 @@ def test_a_client_that_disconnects_mid_drag_releases_the_spring(server) -> None:
     assert wait_for(lambda: sim.spring is None)
     assert wait_for(lambda: _hand_error(server) < 2e-3)
     assert sim.is_finite()
+
+
+def test_record_button_offers_the_live_session_as_an_mp4(server, client) -> None:
+    client.click(server.record_button)
+    assert wait_for(lambda: server.recorder is not None)
+    assert wait_for(lambda: len(server.recorder.frames) >= 10)
+    client.click(server.record_button)
+    assert wait_for(lambda: server.recorder is None)
+    assert server.last_recording[4:8] == b"ftyp"  # an MP4 file
+    assert server.record_button.label == "Record"
