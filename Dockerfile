@@ -7,7 +7,8 @@ ENV MUJOCO_GL=osmesa PYTHONUNBUFFERED=1
 RUN useradd --create-home app
 WORKDIR /home/app/compliant-ds
 COPY --chown=app:app . .
-RUN pip install --no-cache-dir .
+# Editable, so that the package finds assets/ next to it.
+RUN pip install --no-cache-dir -e .
 USER app
 EXPOSE 8080
 HEALTHCHECK --interval=30s --timeout=5s --start-period=20s \
