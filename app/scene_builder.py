@@ -182,6 +182,7 @@ def arm_facing_surface(variant: str = "iiwa7") -> tuple[mujoco.MjSpec, list[ArmP
         size=[0.3, 0.4, 0.015],
         pos=[0, 0, -0.015],
         rgba=[0.35, 0.55, 0.75, 1],
+        friction=[0.3, 0.005, 0.0001],  # a smooth board: the tool slides
         contype=1,
         conaffinity=3,
     )
