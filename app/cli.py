@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--seed", type=int, default=0)
 
     bench = sub.add_parser("bench", help="benchmarks: IK speed, LASA learning quality")
-    bench.add_argument("what", choices=["ik", "lasa", "catch"])
+    bench.add_argument("what", choices=["ik", "lasa", "catch", "contact"])
     bench.add_argument("--json", type=Path, help="write the figures to this JSON file")
     bench.add_argument("--repeats", type=int, default=5, help="ik: passes over the problems")
     bench.add_argument(
@@ -49,11 +49,20 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--throws", type=_positive_int, default=3, help="catch: headless throws")
 
     assess = sub.add_parser("assess", help="systematic headless experiments")
-    assess.add_argument("what", choices=["catch"])
-    assess.add_argument("--trials", type=_positive_int, default=20, help="throws per object")
+    assess.add_argument("what", choices=["catch", "contact"])
+    assess.add_argument("--trials", type=_positive_int, default=20, help="trials per case")
     assess.add_argument("--seed", type=int, default=0)
     assess.add_argument("--object", choices=["ball", "brick", "toy", "all"], default="all")
-    assess.add_argument("--mode", choices=["soft", "hard", "both"], default="both")
+    assess.add_argument(
+        "--mode",
+        choices=["soft", "hard", "leave", "stop", "both"],
+        default="both",
+        help="catch: soft|hard|both; contact: leave|stop|both",
+    )
+    assess.add_argument("--no-modulation", action="store_true", help="contact: the M = I baseline")
+    assess.add_argument(
+        "--uncertainty", type=_noise, default=0.0, help="contact: η̄, surface offset bound (m)"
+    )
     assess.add_argument("--noise", type=_noise, help="motion-capture noise (m, uniform ±)")
     assess.add_argument("--workers", type=_positive_int, default=2)
     assess.add_argument("--json", type=Path, help="write summary and trials to this file")
@@ -99,11 +108,27 @@ def _noise(text: str) -> float:
 
 
 def _assess(args: argparse.Namespace) -> int:
-    from app.catch_assessment import assess, format_table
+    if args.what == "catch":
+        from app.catch_assessment import assess, format_table
 
-    objects = ["ball", "brick", "toy"] if args.object == "all" else [args.object]
-    modes = ["soft", "hard"] if args.mode == "both" else [args.mode]
-    result = assess(args.trials, args.seed, objects, modes, args.noise, args.workers)
+        if args.mode not in ("soft", "hard", "both"):
+            print("compliant-ds assess catch: error: --mode is soft, hard or both", file=sys.stderr)
+            return 2
+        objects = ["ball", "brick", "toy"] if args.object == "all" else [args.object]
+        modes = ["soft", "hard"] if args.mode == "both" else [args.mode]
+        result = assess(args.trials, args.seed, objects, modes, args.noise, args.workers)
+    else:
+        from app.contact_assessment import assess, format_table
+
+        if args.mode not in ("leave", "stop", "both"):
+            print(
+                "compliant-ds assess contact: error: --mode is leave, stop or both", file=sys.stderr
+            )
+            return 2
+        modes = ["leave", "stop"] if args.mode == "both" else [args.mode]
+        result = assess(
+            args.trials, args.seed, modes, not args.no_modulation, args.uncertainty, args.workers
+        )
     print(format_table(result))
     _write_json(args.json, result)
     return 0
@@ -141,6 +166,11 @@ def _bench(args: argparse.Namespace) -> int:
         from benchmarks.catch import run_catch_benchmark
 
         figures = run_catch_benchmark(n_throws=args.throws)
+        print(json.dumps(figures, indent=2))
+    elif args.what == "contact":
+        from benchmarks.contact import run_contact_benchmark
+
+        figures = run_contact_benchmark()
         print(json.dumps(figures, indent=2))
     else:
         from benchmarks.lasa import format_table, plot_streamlines, run_lasa_benchmark

@@ -43,6 +43,7 @@ SEPARATION_HEIGHT = 0.003  # m: and the tool must have risen this far off the su
 REPLAN_DISTANCE = 0.05  # m: pushed further than this, the DS restarts from the arm
 PRESS_DEPTH = 0.003  # m: the DS aims this far into the board, so sliding keeps a light force
 MAX_SLIDING_SPEED = 0.2  # m/s: faster, the tool hops along the board
+NAIVE_DEPTH = 0.05  # m: without modulation the nominal target lies this far into the board
 LEAVE_TOLERANCE = 0.005  # m: in leave mode, this close to x^l the nominal DS takes over
 
 
@@ -185,6 +186,8 @@ class ContactController:
         if np.linalg.norm(x - self.x_d) > REPLAN_DISTANCE:  # pushed: restart from the arm
             self.x_d, self.v_d = x.copy(), xd_measured.copy()
         target = self.world(self.target_local)
+        if not p.modulated:  # the baseline (M = I): the nominal DS pushes into the board at x^c
+            target = self.world(self.contact_local) - NAIVE_DEPTH * self.true_plane().normal
         f = -p.stiffness * (self.x_d - target) - p.damping * self.v_d
         plane = self.perceived_plane()
         if p.modulated and not self.done:

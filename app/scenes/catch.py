@@ -291,8 +291,23 @@ class CatchScene(Scene):
             )
             return lambda scene: scene.catcher.set_params(new)
 
+        def restore() -> None:
+            """After a refused value, show the parameters that are really in use."""
+            current = self.catcher.params
+            for key, value in (("gamma0", current.softness.gamma0),
+                               ("upsilon", current.softness.upsilon),
+                               ("noise", current.capture.noise_m),
+                               ("dropout", current.capture.dropout),
+                               ("start", current.prediction.start_distance),
+                               ("speed", current.speed_factor)):  # fmt: skip
+                sliders[key].value = value
+
+        def changed(event) -> None:
+            if not gui.submit(event, params_change):
+                restore()
+
         for handle in (mode, *sliders.values()):
-            handle.on_update(lambda event: gui.submit(event, params_change))
+            handle.on_update(changed)
 
     @staticmethod
     def _throw_change(scene: Scene) -> None:

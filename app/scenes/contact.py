@@ -164,8 +164,12 @@ class ContactScene(Scene):
                 ("force", (Series(label="contact force (N)", stroke="#2ca02c", width=2),)),
             )
         }  # fmt: skip
+        board_position, board_rotation = self.controller.board_frame()
         self._board = server.scene.add_transform_controls(
-            "/contact/board", scale=0.3, position=tuple(BOARD_HOME)
+            "/contact/board",
+            scale=0.3,
+            position=tuple(board_position),
+            wxyz=tuple(vtf.SO3.from_matrix(board_rotation).wxyz),
         )
         self._markers = {
             name: server.scene.add_transform_controls(
@@ -224,10 +228,25 @@ class ContactScene(Scene):
 
             return apply
 
+        def restore() -> None:
+            """After a refused value, show the parameters that are really in use."""
+            current = self.controller.params
+            mod = current.modulation
+            for key, value in (("omega", mod.omega), ("rho", mod.rho), ("sigma", mod.sigma),
+                               ("delta", mod.delta), ("nu", mod.nu), ("eta", current.eta_bar),
+                               ("e", self.restitution)):  # fmt: skip
+                sliders[key].value = value
+
+        def changed(event) -> None:
+            if not gui.submit(event, params_change):
+                restore()
+
         for handle in (objective, impact, modulated, from_limits, *sliders.values()):
-            handle.on_update(lambda event: gui.submit(event, params_change))
+            handle.on_update(changed)
         self._gui = True
-        self._shown_version = -1
+        # The gizmo starts where the board is: setting it from here would echo back as a
+        # user move (viser fires on_update for server-side changes too).
+        self._shown_version = self.view_version
 
     def update_view(self, server: object) -> None:
         if not self._gui:
