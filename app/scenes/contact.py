@@ -20,7 +20,7 @@ from viser.uplot import Scale, Series
 from app.commands import finite_vector, in_range
 from app.contact_task import ContactController
 from app.scene_builder import ArmPlacement, arm_facing_surface
-from app.scenes.base import Scene, SceneChange, SceneGui
+from app.scenes.base import CameraPreset, Scene, SceneChange, SceneGui
 from app.simulation import Simulation
 
 BOARD_HOME = np.array([0.65, 0.0, 0.55])
@@ -111,6 +111,15 @@ class ContactScene(Scene):
         self.command_joint_velocities(0, qdot)
         tel = self.controller.telemetry
         self.history.append((sim.time, tel.distance, tel.normal_speed, tel.force))
+
+    def camera_presets(self) -> dict[str, CameraPreset]:
+        centre = BOARD_HOME + np.array([0.0, 0.0, 0.15])
+        return {
+            "Oblique": CameraPreset(tuple(centre + [0.7, -1.0, 0.5]), tuple(centre)),
+            "Side": CameraPreset(tuple(centre + [0.0, -1.4, 0.1]), tuple(centre)),
+            "Front": CameraPreset(tuple(centre + [1.3, 0.0, 0.3]), tuple(centre)),
+            "Top": CameraPreset(tuple(centre + [0.01, 0.0, 1.6]), tuple(centre)),
+        }
 
     def script_actions(self) -> dict:
         return {**super().script_actions(), "tilt": self.tilt_board, "mode": self.set_mode}
