@@ -61,7 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     assess.add_argument("--no-modulation", action="store_true", help="contact: the M = I baseline")
     assess.add_argument(
-        "--uncertainty", type=_noise, default=0.0, help="contact: η̄, surface offset bound (m)"
+        "--uncertainty", type=_uncertainty, default=0.0, help="contact: η̄, surface offset (m)"
     )
     assess.add_argument("--noise", type=_noise, help="motion-capture noise (m, uniform ±)")
     assess.add_argument("--workers", type=_positive_int, default=2)
@@ -104,6 +104,13 @@ def _noise(text: str) -> float:
     value = float(text)
     if not 0.0 <= value <= 0.1:
         raise argparse.ArgumentTypeError(f"noise must lie in [0, 0.1] m, got {value}")
+    return value
+
+
+def _uncertainty(text: str) -> float:
+    value = float(text)
+    if not 0.0 <= value < 0.2:
+        raise argparse.ArgumentTypeError(f"η̄ must lie in [0, 0.2) m (below ρ), got {value}")
     return value
 
 

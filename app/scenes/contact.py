@@ -45,7 +45,7 @@ class ContactScene(Scene):
     description = (
         "Move and tilt the board with its gizmo: the tool touches it once at the green "
         "marker, slides, and leaves at the blue one (or stops there). Switch the modulation "
-        "off to see it bounce."
+        "off to compare: it comes in faster, hits harder and misses the marker."
     )
 
     def build(self) -> tuple[mujoco.MjSpec, list[ArmPlacement]]:
