@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
+import mujoco
 import numpy as np
 from tqdm import tqdm
 
@@ -36,17 +37,20 @@ def run_trial(seed: int, mode: str, modulated: bool = True, eta_bar: float = 0.0
     controller = scene.controller
     params = controller.params
     modulation = dataclasses.replace(params.modulation, objective=mode)
-    if eta_bar > 0:  # Proposition 5's ν and ω for an approach at the DS's typical speed
-        modulation = dataclasses.replace(modulation, nu=-modulation.delta)
+    if eta_bar > 0:  # Proposition 5: regulate the approach to δ/2 until the board is met
+        modulation = dataclasses.replace(modulation, impact="uncertain", nu=-modulation.delta / 2)
     controller.set_params(
         dataclasses.replace(params, modulation=modulation, modulated=modulated, eta_bar=eta_bar)
     )
-    import mujoco
-
+    if eta_bar > 0:  # the nominal target must lie inside the region wherever the board is
+        controller.target_local[2] = min(
+            controller.target_local[2], modulation.rho - eta_bar - 0.01
+        )
     mujoco.mj_forward(scene.sim.model, scene.sim.data)
     controller.reset()
     start = arm.site_pose().position
-    for _ in range(round(TRIAL_SECONDS / scene.sim.control_dt)):
+    seconds = TRIAL_SECONDS * (2.0 if eta_bar > 0 else 1.0)  # the approach is slower then
+    for _ in range(round(seconds / scene.sim.control_dt)):
         scene.sim.step()
     tel = controller.telemetry
     contact_point = controller.world(controller.contact_local)

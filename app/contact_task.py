@@ -206,8 +206,9 @@ class ContactController:
             if speed > MAX_SLIDING_SPEED:
                 self.v_d = normal_part + sliding * (MAX_SLIDING_SPEED / speed)
         self.x_d = self.x_d + dt * self.v_d
-        # Never plan through the board: the desired point stays on or above it.
-        below = plane.distance(self.x_d)
+        # Never plan through the board: the desired point stays on or above it (above the
+        # lowest place it may be, when its location is uncertain).
+        below = plane.distance(self.x_d) + 2.0 * self.params.eta_bar
         if below < 0.0:
             self.x_d = self.x_d - below * plane.normal
             self.v_d = self.v_d - min(0.0, float(plane.normal @ self.v_d)) * plane.normal

@@ -34,7 +34,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
-Impact = Literal["elastic", "inelastic"]
+Impact = Literal["elastic", "inelastic", "uncertain"]
 Objective = Literal["leave", "stop"]
 NominalDS = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -107,10 +107,12 @@ class ModulationParams:
                 raise ValueError(f"{name} must be positive and finite, got {value}")
         if not (np.isfinite(self.delta) and self.delta < 0):
             raise ValueError(f"δ must be negative (an approach speed), got {self.delta}")
-        if not (np.isfinite(self.nu) and self.nu >= 0):
+        if not np.isfinite(self.nu) or (self.impact != "uncertain" and self.nu < 0):
             raise ValueError(f"ν must be non-negative, got {self.nu}")
-        if self.impact not in ("elastic", "inelastic"):
-            raise ValueError(f"impact must be 'elastic' or 'inelastic', got {self.impact!r}")
+        if self.impact not in ("elastic", "inelastic", "uncertain"):
+            raise ValueError(
+                f"impact must be 'elastic', 'inelastic' or 'uncertain', got {self.impact!r}"
+            )
         if self.objective not in ("leave", "stop"):
             raise ValueError(f"objective must be 'leave' or 'stop', got {self.objective!r}")
 
@@ -138,11 +140,18 @@ class Modulation(NamedTuple):
 
 
 def normal_law(distance: float, normal_speed: float, params: ModulationParams) -> float:
-    """g₁, the commanded normal acceleration N ᵀẍ (Theorem 5 or Theorem 6)."""
+    """g₁, the commanded normal acceleration N ᵀẍ (Theorem 5, Theorem 6 or Proposition 5).
+
+    "uncertain" is the law of Proposition 5: (5.3.12) everywhere, which regulates the
+    normal velocity to δ + ν whatever the distance, so a surface whose location is only
+    known to ±η̄ is met at that speed (choose -δ <= ν < 0 for δ <= δ + ν < 0).
+    """
     w, d, v = params.omega, distance, normal_speed
     if params.impact == "elastic":
         return -2.0 * w * v - w * w * d  # (5.3.2)
     delta, nu = params.delta, params.nu
+    if params.impact == "uncertain":
+        return w * (-v + delta + nu)  # (5.3.12) in the whole transition region
     if v < delta:
         return w * (-v + delta + nu)  # (5.3.12)
     if v <= 0.0:

@@ -42,7 +42,8 @@ class CatchScene(Scene):
     title = "Soft catching of a thrown object"
     description = (
         "Press Throw (or drag the object and let go): the arm meets it on its path and "
-        "moves with it while the fingers close. Switch to hard mode to see it bounce out."
+        "moves with it while the fingers close. Switch to hard mode to compare: the hand waits "
+        "at the intercept point and the object arrives at full speed."
     )
     joint_leash = 0.2  # a catch needs the servos' full authority, not a compliant leash
 
