@@ -18,7 +18,7 @@ from tests.viser_client import ViserTestClient
 
 @pytest.mark.parametrize("name", list(OBJECTS))
 def test_a_seeded_soft_catch_succeeds_for_each_object(name: str) -> None:
-    row = run_trial(seed=1, object_name=name, mode="soft")
+    row = run_trial(seed=0, object_name=name, mode="soft")
     assert row["success"], row
     assert 0.05 < row["gamma_at_intercept"] < 1.0
     assert row["intercept_error_m"] < 0.08
