@@ -39,7 +39,7 @@ from controllers.soft_catching import (
     cartesian_limits,
     maximise_softness,
 )
-from controllers.task_space_ds import rotation_error
+from controllers.task_space_ds import aligning_rotation, rotation_error
 from controllers.trajectory_prediction import BallisticPredictor, Intercept, PredictionParams
 from controllers.velocity_ik import VelocityIK
 from controllers.workspace import WorkspaceModel
@@ -246,17 +246,7 @@ class CatchingController:
         norm = np.linalg.norm(direction)
         if norm < 1e-9:
             return
-        n_now, n_goal = self.R_ready[:, 2], direction / norm
-        axis = np.cross(n_now, n_goal)
-        s, c = np.linalg.norm(axis), float(np.clip(n_now @ n_goal, -1.0, 1.0))
-        if s < 1e-9:
-            self.R_d = self.R_ready.copy()
-            return
-        k = axis / s
-        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-        angle = np.arctan2(s, c)
-        rot = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
-        self.R_d = rot @ self.R_ready
+        self.R_d = aligning_rotation(self.R_ready[:, 2], direction / norm) @ self.R_ready
 
     def _omega(self, R: np.ndarray) -> np.ndarray:
         w = -self.params.orientation_gain * rotation_error(R, self.R_d)

@@ -35,7 +35,7 @@ from controllers.contact_modulation import (
     modulate,
     rho_omega_from_limits,
 )
-from controllers.task_space_ds import rotation_error
+from controllers.task_space_ds import aligning_rotation, rotation_error
 from controllers.velocity_ik import VelocityIK
 
 SEPARATION_TIME = 0.05  # s of free flight that makes the next touch a new impact
@@ -242,15 +242,7 @@ class ContactController:
 
     def _tool_orientation(self, normal: np.ndarray, R: np.ndarray) -> np.ndarray:
         """The tool's z axis along -N, keeping its current heading (minimal rotation)."""
-        z, goal = R[:, 2], -normal
-        axis = np.cross(z, goal)
-        s, c = float(np.linalg.norm(axis)), float(np.clip(z @ goal, -1.0, 1.0))
-        if s < 1e-9:
-            return R.copy()
-        k = axis / s
-        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-        angle = np.arctan2(s, c)
-        return (np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K) @ R
+        return aligning_rotation(R[:, 2], -normal) @ R
 
     def _track_impacts(self, t: float, x: np.ndarray, v: np.ndarray, touching: bool) -> None:
         tel = self.telemetry

@@ -39,6 +39,19 @@ def _saturate(v: np.ndarray, limit: float) -> np.ndarray:
     return v if norm <= limit else v * (limit / norm)
 
 
+def aligning_rotation(current: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """The smallest rotation (Rodrigues) turning unit vector ``current`` onto ``goal``;
+    the identity when they coincide (or when either is zero)."""
+    axis = np.cross(current, goal)
+    s, c = float(np.linalg.norm(axis)), float(np.clip(current @ goal, -1.0, 1.0))
+    if s < 1e-9:
+        return np.eye(3)
+    k = axis / s
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    angle = np.arctan2(s, c)
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
 def rotation_error(R: np.ndarray, R_target: np.ndarray) -> np.ndarray:
     """Rotation vector (world frame) of R Rᵀ_target; zero when R equals R_target.
 
