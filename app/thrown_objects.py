@@ -36,13 +36,6 @@ class ThrownObject:
     def body(self) -> str:
         return f"object_{self.name}"
 
-    @property
-    def radius(self) -> float:
-        """Radius of the smallest sphere around the object."""
-        if self.geom == "sphere":
-            return self.size[0]
-        return float(np.linalg.norm(self.size)) if self.geom == "box" else max(self.size)
-
 
 OBJECTS: dict[str, ThrownObject] = {
     o.name: o

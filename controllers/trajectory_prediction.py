@@ -63,7 +63,6 @@ class BallisticPredictor:
         self._moments = np.zeros(3)
         self._sums = np.zeros((2, 3))
         self._fit: tuple[float, np.ndarray, np.ndarray] | None = None
-        self.n_measurements = 0
         self.updates = 0
 
     @property
@@ -86,7 +85,6 @@ class BallisticPredictor:
         self._moments += (1.0, tau, tau * tau)
         self._sums[0] += y
         self._sums[1] += tau * y
-        self.n_measurements += 1
         if np.linalg.norm(position - p_first) < self.params.start_distance:
             return False
         n, s1, s2 = self._moments

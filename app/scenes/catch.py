@@ -322,7 +322,7 @@ class CatchScene(Scene):
         lines = [
             f"**Caught {self.caught} · missed {self.missed}** (last: {last})",
             f"phase: {self.catcher.phase.value} · γ at interception: {gamma} · "
-            f"intercept updates: {tel.intercept_updates}",
+            f"intercept updates: {tel.intercept_updates} · γ̈ bound by: {tel.binding or '—'}",
         ]
         if self.message:
             lines.append(f"⚠ {self.message}")
