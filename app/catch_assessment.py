@@ -12,13 +12,12 @@ from __future__ import annotations
 import dataclasses
 import statistics
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from app.thrown_objects import OBJECTS
+from app.trial_runner import run_trials
 
 SETTLE_STEPS = 250  # 0.5 s at 500 Hz before the throw
 MAX_TRIAL_TIME = 4.0  # s of simulated time; a trial still undecided then is a miss
@@ -107,18 +106,7 @@ def assess(
     jobs = [
         (seed + i, name, mode, noise) for name in objects for i in range(trials) for mode in modes
     ]
-    bar = tqdm(total=len(jobs), desc="catch trials", disable=not progress)
-    rows: list[dict[str, Any]] = []
-    if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
-            for row in pool.map(_run, jobs, chunksize=2):
-                rows.append(row)
-                bar.update()
-    else:
-        for job in jobs:
-            rows.append(_run(job))
-            bar.update()
-    bar.close()
+    rows = run_trials(_run, jobs, workers, "catch trials", progress)
     summary: dict[str, Any] = {}
     for mode in modes:
         mode_rows = [r for r in rows if r["mode"] == mode]

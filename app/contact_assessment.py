@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import mujoco
 import numpy as np
-from tqdm import tqdm
 
 from app.contact_task import stable_contact
+from app.trial_runner import run_trials
 
 TRIAL_SECONDS = 8.0
 POSTURE_SPREAD = np.array([0.25, 0.15, 0.25, 0.2, 0.2, 0.15, 0.0])  # rad per joint
@@ -112,18 +111,7 @@ def assess(
     if trials < 1:
         raise ValueError("need at least one trial")
     jobs = [(seed + i, mode, modulated, eta_bar) for mode in modes for i in range(trials)]
-    bar = tqdm(total=len(jobs), desc="contact trials", disable=not progress)
-    rows = []
-    if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
-            for row in pool.map(_run, jobs, chunksize=2):
-                rows.append(row)
-                bar.update()
-    else:
-        for job in jobs:
-            rows.append(_run(job))
-            bar.update()
-    bar.close()
+    rows = run_trials(_run, jobs, workers, "contact trials", progress)
     summary = {mode: summarise([r for r in rows if r["mode"] == mode]) for mode in modes}
     return {"summary": summary, "trials": rows}
 
