@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+import viser.transforms as vtf
 
 from app.runtime import validate_speed
 
@@ -36,6 +37,18 @@ def finite_vector(value: object, size: int, what: str) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{what} must be finite, got {array.tolist()}")
     return array
+
+
+def finite_pose(position: object, wxyz: object, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """A gizmo's (position, rotation matrix) from its position and wxyz quaternion, checked:
+    finite numbers and a non-zero quaternion (normalised here), or a ValueError."""
+    p = finite_vector(position, 3, f"{what} position")
+    q = finite_vector(wxyz, 4, f"{what} orientation")
+    norm = float(np.linalg.norm(q))
+    if norm < 1e-9:
+        raise ValueError(f"{what} orientation must be a non-zero quaternion")
+    rotation = vtf.SO3(q / norm).as_matrix()
+    return p, rotation
 
 
 def in_range(value: object, low: float, high: float, what: str) -> float:

@@ -17,7 +17,7 @@ import numpy as np
 import viser.transforms as vtf
 from viser.uplot import Scale, Series
 
-from app.commands import finite_vector, in_range
+from app.commands import finite_pose, finite_vector, in_range
 from app.contact_task import ContactController
 from app.scene_builder import ArmPlacement, arm_facing_surface
 from app.scenes.base import CameraPreset, Scene, SceneChange, SceneGui
@@ -195,11 +195,7 @@ class ContactScene(Scene):
         )  # fmt: skip
 
         def board_change(event) -> SceneChange:
-            position = finite_vector(event.target.position, 3, "board position")
-            wxyz = finite_vector(event.target.wxyz, 4, "board orientation")
-            if np.linalg.norm(wxyz) < 1e-9:
-                raise ValueError("board orientation must be a non-zero quaternion")
-            rotation = vtf.SO3(wxyz / np.linalg.norm(wxyz)).as_matrix()
+            position, rotation = finite_pose(event.target.position, event.target.wxyz, "board")
             return lambda scene: scene.set_board(position, rotation)
 
         self._board.on_update(lambda event: gui.submit(event, lambda: board_change(event)))

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 import viser.transforms as vtf
 
-from app.commands import finite_vector, in_range
+from app.commands import finite_pose, finite_vector, in_range
 from app.kinematic_ik import arm_limits
 from app.scene_builder import ArmPlacement, one_arm_with_hand
 from app.scenes.base import Scene, SceneChange, SceneGui
@@ -101,11 +101,7 @@ class ReachScene(Scene):
         speed = server.gui.add_slider("Max speed (m/s)", *SPEED_RANGE, 0.05, self.params.max_speed)
 
         def target_change(event) -> SceneChange:
-            position = finite_vector(event.target.position, 3, "target position")
-            wxyz = finite_vector(event.target.wxyz, 4, "target orientation")
-            if np.linalg.norm(wxyz) < 1e-9:
-                raise ValueError("target orientation must be a non-zero quaternion")
-            rotation = vtf.SO3(wxyz / np.linalg.norm(wxyz)).as_matrix()
+            position, rotation = finite_pose(event.target.position, event.target.wxyz, "target")
             return lambda scene: scene.set_target(position, rotation)
 
         def params_change() -> SceneChange:
