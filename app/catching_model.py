@@ -43,6 +43,9 @@ SUBSAMPLE = 5  # learn from every fifth 2 ms sample
 # Certified decay margin of the learned model, in the data's time scale (see lpv_learning):
 # larger than the default so that every rollout arrives (within 1 mm in 3 s).
 DECAY_RATE = 0.6
+# Damping ratio floor of every frozen mode mixture (see lpv.damping_lmi): a hand that
+# overshoots its virtual target lunges out at the object and cannot turn back in time.
+MIN_DAMPING = 0.9
 
 
 class ArmKinematics:
@@ -113,7 +116,9 @@ def learn_catching_ds(
     demos = generate_demonstrations(n_demos, seed)
     generation_time = time.perf_counter() - start
     x, xd, xdd = attractor_frame_data(demos)
-    model = fit_second_order(x, xd, xdd, seed=seed, decay_rate=DECAY_RATE)
+    model = fit_second_order(
+        x, xd, xdd, seed=seed, decay_rate=DECAY_RATE, min_damping=MIN_DAMPING
+    )
     report = {
         "command": f"compliant-ds learn catching-ds --demos {n_demos} --seed {seed}",
         "demos_requested": n_demos,

@@ -18,8 +18,10 @@ import numpy as np
 
 @dataclasses.dataclass(frozen=True)
 class FingerParams:
-    d_closed: float = 0.08  # m: fully closed at or below this distance
-    d_open: float = 0.25  # m: fully open at or beyond
+    # Closing starts when the object is 15 cm from the palm, 40-60 ms before it arrives at
+    # catching speeds: fingers that close earlier narrow the opening it must fly through.
+    d_closed: float = 0.04  # m: fully closed at or below this distance
+    d_open: float = 0.15  # m: fully open at or beyond
     time_constant: float = 0.03  # s: 95 % of a closure in about 0.1 s
 
     def __post_init__(self) -> None:

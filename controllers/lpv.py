@@ -17,6 +17,15 @@ densities with a log-sum-exp, so they stay finite and normalised far from every 
 Stability is certified by one symmetric matrix P ≻ 0 with Ā^kᵀP + PĀ^k ≺ 0 for every k
 (3.4.9, 3.4.11): V(z) = zᵀPz then decreases along every trajectory, whatever θ does.
 `certificate()` measures both conditions; the learners only return certified models.
+
+Damping. A second-order model may also be required to be well damped: every frozen
+Ā(θ) = Σθ^kĀ^k has its eigenvalues in the conic sector |Im λ| < tan φ · (-Re λ), i.e. a
+damping ratio above ζ = cos φ. With the same P this is the LMI of Chilali & Gahinet (1996)
+
+    [[sin φ (ĀᵀP + PĀ), cos φ (ĀᵀP - PĀ)], [cos φ (PĀ - ĀᵀP), sin φ (ĀᵀP + PĀ)]] ≺ 0,
+
+affine in Ā for a fixed P, so it holds for every convex combination of modes once it
+holds for each mode (`damping_lmi`, `min_damping_certified`).
 """
 
 from __future__ import annotations
@@ -128,6 +137,26 @@ def certify(companions: np.ndarray, lyapunov: np.ndarray) -> StabilityCertificat
     derivative = np.transpose(companions, (0, 2, 1)) @ sym_p + sym_p @ companions
     max_eig = max(float(np.linalg.eigvalsh(0.5 * (d + d.T))[-1]) for d in derivative)
     return StabilityCertificate(max_eig, float(np.linalg.eigvalsh(sym_p)[0]), symmetric)
+
+
+def damping_lmi(companion: np.ndarray, lyapunov: np.ndarray, min_damping: float) -> np.ndarray:
+    """The conic-sector matrix above for one mode; ≺ 0 ⇔ poles damped by more than ζ."""
+    if not 0.0 < min_damping < 1.0:
+        raise ValueError(f"the damping ratio must lie in (0, 1), got {min_damping}")
+    phi = np.arccos(min_damping)
+    at_p = companion.T @ lyapunov
+    sym, skew = at_p + at_p.T, at_p - at_p.T  # ĀᵀP + PĀ and ĀᵀP - PĀ (P symmetric)
+    return np.block([[np.sin(phi) * sym, np.cos(phi) * skew], [-np.cos(phi) * skew, np.sin(phi) * sym]])
+
+
+def min_damping_certified(
+    companions: np.ndarray, lyapunov: np.ndarray, min_damping: float
+) -> bool:
+    """Whether every mode, and so every frozen Ā(θ), is damped by more than ζ (with P)."""
+    p = 0.5 * (lyapunov + lyapunov.T)
+    return all(
+        np.linalg.eigvalsh(damping_lmi(a, p, min_damping))[-1] < 0.0 for a in companions
+    )
 
 
 def _check_modes(matrices: np.ndarray, k: int, dim: int, name: str) -> np.ndarray:

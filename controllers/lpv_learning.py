@@ -18,8 +18,9 @@ The constraints are bilinear in (A^k, P). We do not hand them to a constrained s
   block, which the construction above cannot keep. We keep P = LLᵀ + εI and the free rows
   [A_1^k, A_2^k], and stay inside the feasible set with a log-barrier on
   -(Ā^kᵀP + PĀ^k) - 2αP ≻ 0 (an interior-point path with a decreasing weight), from a feasible
-  critically damped start. The line search rejects every infeasible step, so every iterate
-  is certified.
+  overdamped start. The line search rejects every infeasible step, so every iterate is
+  certified. A minimum damping ratio, when asked for, is one more barrier of the same kind
+  (the conic-sector LMI of `controllers.lpv`).
 
 Both keep a decay margin α (``decay_rate``, in units of the data's own time scale
 |ξ|_rms / |ξ̇|_rms): Ā^kᵀP + PĀ^k ≼ -2αP, so V = zᵀPz falls at least as fast as e^{-2αt}.
@@ -39,7 +40,7 @@ import numpy as np
 import scipy.linalg
 from sklearn.mixture import GaussianMixture
 
-from controllers.lpv import FirstOrderLPV, GMMScheduling, SecondOrderLPV
+from controllers.lpv import FirstOrderLPV, GMMScheduling, SecondOrderLPV, damping_lmi
 
 # Margin ε in P = LLᵀ + εI and in the Lyapunov inequalities (scaled coordinates).
 _EPS = 1e-4
@@ -299,8 +300,16 @@ def fit_second_order(
     max_components: int = 6,
     max_iter: int = 400,
     decay_rate: float = 0.1,
+    min_damping: float | None = None,
 ) -> SecondOrderLPV:
-    """Learn a certified ξ̈ = Σ θ^k(ξ, ξ̇)(A_1^k ξ + A_2^k ξ̇) (Table 3.2b)."""
+    """Learn a certified ξ̈ = Σ θ^k(ξ, ξ̇)(A_1^k ξ + A_2^k ξ̇) (Table 3.2b).
+
+    With ``min_damping`` ζ every frozen Ā(θ) also has damping ratio above ζ (the conic
+    sector LMI of `controllers.lpv.damping_lmi`, kept by a second barrier): a model that
+    reaches without overshooting, as a catching hand must.
+    """
+    if min_damping is not None and not 0.0 < min_damping < 1.0:
+        raise ValueError(f"min_damping must lie in (0, 1), got {min_damping}")
     start = time.perf_counter()
     x, xd, xdd = _check_data({"x": x, "xd": xd, "xdd": xdd}, n_components)
     s_x, s_v = _rms(x), _rms(xd)
@@ -326,14 +335,17 @@ def fit_second_order(
         companions[:, d:, :] = rows
         return low, rows, low @ low.T + _EPS * eye, companions
 
-    # Feasible start: one critically damped mode ξ̈ = -ω²ξ - 2ωξ̇ fitted to the data scale.
+    # Feasible start: one overdamped mode ξ̈ = -ω²ξ - 2.5ωξ̇ (poles -ω/2 and -2ω) fitted to
+    # the data scale, with P = V⁻ᵀV⁻¹ from its eigenvectors: then ĀᵀP + PĀ = V⁻ᵀ2ΛV⁻¹ and
+    # ĀᵀP - PĀ = 0, so the decay margin and every damping sector hold strictly.
     omega = max(_critically_damped_rate(zs, acc), 3.0 * decay_rate)  # fast enough for α
-    start_mode = np.hstack([-(omega**2) * np.eye(d), -2.0 * omega * np.eye(d)])
+    start_mode = np.hstack([-(omega**2) * np.eye(d), -2.5 * omega * np.eye(d)])
     start_companion = np.block([[np.zeros((d, d)), np.eye(d)], [start_mode]])
     rate = decay_rate
-    lyap0 = scipy.linalg.solve_continuous_lyapunov((start_companion + rate * eye).T, -eye)
-    lyap0 = 0.5 * (lyap0 + lyap0.T)
-    lyap0 *= max(n / np.trace(lyap0), 2.0 * _EPS / np.linalg.eigvalsh(lyap0)[0])
+    inv_v = np.linalg.inv(np.linalg.eig(start_companion)[1].real)
+    lyap0 = inv_v.T @ inv_v
+    lyap0 *= n / np.trace(lyap0)
+    sector = None if min_damping is None else np.arccos(min_damping)
     weight = [0.0]  # the barrier weight μ of the current interior-point stage
 
     def fun(p: np.ndarray) -> tuple[float, np.ndarray]:
@@ -353,6 +365,21 @@ def fit_second_order(
             m_inv = scipy.linalg.cho_solve((chol, True), eye)
             grad_rows[i] += 2.0 * mu * (lyap @ m_inv)[d:, :]
             grad_p += mu * (a @ m_inv + m_inv @ a.T + 2.0 * rate * m_inv)
+            if sector is None:
+                continue
+            g = -damping_lmi(a, lyap, min_damping) - _EPS * np.eye(2 * n)
+            try:
+                chol = np.linalg.cholesky(g)
+            except np.linalg.LinAlgError:
+                return np.inf, np.zeros_like(p)
+            barrier -= 2.0 * mu * float(np.log(np.diagonal(chol)).sum())
+            w = scipy.linalg.cho_solve((chol, True), np.eye(2 * n))
+            # -μ log det G: gradients 2μ P Ŵᵀ (rows of Ā) and μ (ĀŴ + ŴᵀĀᵀ) (P), where
+            # Ŵ = Σ_ij M_ij W_ij for the sector's 2x2 pattern M = [[s, c], [-c, s]].
+            s_phi, c_phi = np.sin(sector), np.cos(sector)
+            w_hat = s_phi * (w[:n, :n] + w[n:, n:]) + c_phi * (w[:n, n:] - w[n:, :n])
+            grad_rows[i] += 2.0 * mu * (lyap @ w_hat.T)[d:, :]
+            grad_p += mu * (a @ w_hat + w_hat.T @ a.T)
         grad_l = (grad_p + grad_p.T) @ low
         return cost + barrier, np.concatenate([grad_l[il], grad_rows.ravel()])
 
@@ -369,6 +396,7 @@ def fit_second_order(
         "seed": seed,
         "n_components": k,
         "decay_rate_per_s": rate / tau,
+        "min_damping": min_damping,
         "n_points": int(x.shape[0]),
         "training_time_s": time.perf_counter() - start,
     }

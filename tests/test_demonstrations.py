@@ -9,11 +9,13 @@ import pytest
 from app.catching_model import (
     CANDLE,
     CATCHING_DS_PATH,
+    MIN_DAMPING,
     ArmKinematics,
     generate_demonstrations,
     load_catching_ds,
 )
 from app.kinematic_ik import arm_limits
+from controllers import lpv
 from controllers.box_qp import solve_box_qp
 from controllers.demonstrations import DemonstrationParams, fastest_demonstration
 
@@ -109,6 +111,7 @@ def test_committed_catching_model_is_certified_and_documented() -> None:
     for key in ("seed", "n_components", "training_time_s", "direction_error"):
         assert key in provenance
     assert provenance["rollout_final_distance_max_m"] < 0.01
+    assert lpv.min_damping_certified(model.companions(), model.P, MIN_DAMPING)
     # From the candle to catching points the model never learned: within 1 cm in 2.5 s.
     candle = ArmKinematics().position(CANDLE)
     intercepts = np.array([[0.7, 0.0, 0.6], [0.45, -0.5, 0.9], [0.5, 0.45, 0.35]])

@@ -89,6 +89,53 @@ def test_linear_1d_example_of_eq_3_3_10_is_critically_damped() -> None:
     assert system.certificate().certified
 
 
+def test_damping_lmi_tells_damped_from_underdamped_modes() -> None:
+    def mode(zeta: float) -> np.ndarray:  # ξ̈ = -ω²ξ - 2ζωξ̇ in 1-D, ω = 3
+        return np.array([[0.0, 1.0], [-9.0, -6.0 * zeta]])
+
+    for zeta in (0.3, 0.7, 0.95):
+        a = mode(zeta)
+        # A P that certifies a sector exists iff the poles lie in it: P = V⁻ᴴV⁻¹ does.
+        inv_v = np.linalg.inv(np.linalg.eig(a)[1])
+        p = (inv_v.conj().T @ inv_v).real
+        assert lpv.min_damping_certified(a[None], p, zeta - 0.05)
+        # No P certifies a floor above the true damping ratio: try many.
+        for candidate in [p, np.eye(2), np.diag([9.0, 1.0])]:
+            assert not lpv.min_damping_certified(a[None], candidate, min(zeta + 0.05, 0.99))
+    with pytest.raises(ValueError, match="damping ratio"):
+        lpv.damping_lmi(mode(0.5), np.eye(2), 1.0)
+
+
+def test_second_order_learner_keeps_a_damping_floor(rng) -> None:
+    """Oscillating data (ζ = 0.2): the unconstrained fit rings; with ζ ≥ 0.8 every frozen
+    mixture of modes is damped by more than 0.8 and the rollouts do not overshoot much."""
+    a1, a2 = -25.0 * np.eye(2), -2.0 * np.eye(2)
+    truth = lpv.linear(A1=a1, A2=a2)
+    xs, vs = [], []
+    for _ in range(6):
+        x, v = truth.rollout(rng.uniform(-1, 1, 2), np.zeros(2), 0.01, 300)
+        xs.append(x)
+        vs.append(v)
+    x, v = np.vstack(xs), np.vstack(vs)
+    acc = x @ a1.T + v @ a2.T
+    free = fit_second_order(x, v, acc, n_components=2, seed=0, max_iter=150)
+    damped = fit_second_order(x, v, acc, n_components=2, seed=0, max_iter=150, min_damping=0.8)
+    assert damped.certificate().certified
+    assert damped.provenance["min_damping"] == 0.8
+    assert lpv.min_damping_certified(damped.companions(), damped.P, 0.8)
+    assert not lpv.min_damping_certified(free.companions(), free.P, 0.8)
+    for _ in range(50):
+        theta = rng.dirichlet(np.ones(damped.n_components))
+        poles = np.linalg.eigvals(np.tensordot(theta, damped.companions(), axes=1))
+        assert np.min(-poles.real / np.abs(poles)) > 0.8
+    starts = rng.uniform(-1, 1, size=(10, 2))
+    path, _ = damped.rollout(starts, np.zeros_like(starts), 0.01, 400)
+    along = np.einsum("tnd,nd->tn", path, starts) / np.sum(starts**2, axis=1)
+    assert along.min() > -0.1, "well damped: at most a small overshoot through the origin"
+    with pytest.raises(ValueError, match="min_damping"):
+        fit_second_order(x, v, acc, n_components=1, min_damping=1.0)
+
+
 def test_linear_refuses_an_unstable_system() -> None:
     with pytest.raises(ValueError, match="Hurwitz"):
         lpv.linear(A1=1.0, A2=-1.0)
