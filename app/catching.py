@@ -222,6 +222,8 @@ class CatchingController:
         if measurement is None:
             return
         self.last_seen = measurement.position
+        if self.phase in (Phase.STOPPING, Phase.HOLDING):
+            return  # past the intercept: only the fingers still need the measurements
         if not self.predictor.add(measurement.time, measurement.position):
             return
         if self.telemetry.first_point is None:

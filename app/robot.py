@@ -7,6 +7,7 @@ derivative (``mj_jacDot``) and the joint limits read from the model.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import mujoco
@@ -137,10 +138,12 @@ class Arm:
 
 _OPEN = np.array([-0.7, 0.0])
 _CLOSED = np.array([1.35, 1.0])
+_HAND_OPEN = np.tile(_OPEN, HAND_FINGERS)
+_HAND_TRAVEL = np.tile(_CLOSED - _OPEN, HAND_FINGERS)
 
 
 def hand_joint_targets(closure: float) -> np.ndarray:
     """Finger joint targets (proximal, distal per finger) for a closure in [0, 1]."""
-    c = float(np.clip(closure, 0.0, 1.0)) if np.isfinite(closure) else 0.0
-    per_finger = _OPEN + c * (_CLOSED - _OPEN)
-    return np.tile(per_finger, HAND_FINGERS)
+    c = float(closure)
+    c = min(max(c, 0.0), 1.0) if math.isfinite(c) else 0.0  # scalar math: called at 500 Hz
+    return _HAND_OPEN + c * _HAND_TRAVEL

@@ -1,4 +1,5 @@
-"""IK benchmark: warm proxsuite against scipy's SLSQP on the same QPs, and simulation speed.
+"""IK benchmark: the exact box-QP path and warm proxsuite against scipy's SLSQP on the same
+QPs, and simulation speed.
 
 The problems are those the reach controller meets on a realistic trajectory: the arm's
 (q, J, twist) recorded while it reaches a sequence of targets. The stacked two-arm problem
@@ -53,7 +54,7 @@ def record_trajectory(n_targets: int = 6, seed: int = 0) -> tuple[list, Arm]:
     return steps, arm
 
 
-def _time_proxsuite(ik: VelocityIK, problems: list) -> np.ndarray:
+def _time_solve(ik: VelocityIK, problems: list) -> np.ndarray:
     times = np.empty(len(problems))
     for i, (q, Js, twists) in enumerate(problems):
         start = time.perf_counter_ns()
@@ -118,11 +119,13 @@ def run_ik_benchmark(repeats: int = 5, slsqp_problems: int = 300) -> dict[str, f
         for a, b in zip(trajectory[:half], trajectory[half : 2 * half], strict=True)
     ]
     limits = arm_limits(arm)
-    prox_one, prox_two, slsqp_one = [], [], []
+    box_one, prox_one, prox_two, slsqp_one = [], [], [], []
     for _ in range(repeats):
-        prox_one.append(_time_proxsuite(VelocityIK([limits]), one))
-        prox_two.append(_time_proxsuite(VelocityIK([limits, limits]), two))
+        box_one.append(_time_solve(VelocityIK([limits]), one))
+        prox_one.append(_time_solve(VelocityIK([limits], solver="proxsuite"), one))
+        prox_two.append(_time_solve(VelocityIK([limits, limits], solver="proxsuite"), two))
         slsqp_one.append(_time_slsqp(VelocityIK([limits]), one[:slsqp_problems]))
+    b1 = np.concatenate(box_one)
     p1 = np.concatenate(prox_one)
     p2 = np.concatenate(prox_two)
     s1 = np.concatenate(slsqp_one)
@@ -131,12 +134,15 @@ def run_ik_benchmark(repeats: int = 5, slsqp_problems: int = 300) -> dict[str, f
     figures = {
         "problems_one_arm": len(one),
         "problems_two_arms": len(two),
+        "box_qp_us_median": float(np.median(b1)),
+        "box_qp_us_p99": float(np.percentile(b1, 99)),
         "proxsuite_us_median": float(np.median(p1)),
         "proxsuite_us_p99": float(np.percentile(p1, 99)),
         "proxsuite_two_arms_us_median": float(np.median(p2)),
         "proxsuite_two_arms_us_p99": float(np.percentile(p2, 99)),
         "slsqp_us_median": float(np.median(s1)),
         "speedup_vs_slsqp": float(np.median(s1) / np.median(p1)),
+        "box_qp_speedup_vs_proxsuite": float(np.median(p1) / np.median(b1)),
         "steps_per_s_one_arm": float(
             np.median([_steps_per_second(reach.sim, 1.0) for _ in range(repeats)])
         ),

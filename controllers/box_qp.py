@@ -6,9 +6,11 @@ A primal active-set method: solve on the free variables with the others fixed at
 bounds, walk towards that solution until a bound blocks, and release a bound whose
 multiplier has the wrong sign. It terminates in finitely many steps for H ≻ 0.
 
-We use it where reproducibility matters more than raw speed (generating demonstrations
-that are then learned): proxsuite's results differ in the last bits from one process to
-the next, and EM amplifies such differences into different models.
+We use it where the QP has only a box: generating demonstrations that are then learned
+(proxsuite's results differ in the last bits from one process to the next, and EM
+amplifies such differences into different models) and the one-arm velocity IK, where a
+warm start from the previous control step's solution usually finishes in one
+factorisation of a 7x7 matrix.
 """
 
 from __future__ import annotations
@@ -23,38 +25,51 @@ def solve_box_qp(
     upper: np.ndarray,
     max_iter: int = 200,
     tol: float = 1e-12,
+    start: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The minimiser of xᵀHx/2 + gᵀx on the box [lower, upper] (H symmetric positive definite)."""
+    """The minimiser of xᵀHx/2 + gᵀx on the box [lower, upper] (H symmetric positive definite).
+
+    ``start`` (e.g. the previous solution of a slowly changing problem) is clipped into the
+    box and its bounds are the first active set tried; the minimiser is unique, so only
+    rounding depends on it.
+    """
     n = g.shape[0]
     if np.any(lower > upper):
         raise ValueError("empty box: some lower bound exceeds its upper bound")
-    x = np.clip(np.zeros(n), lower, upper)
+    x = np.clip(np.zeros(n) if start is None else start, lower, upper)
     at_lower = x <= lower
     at_upper = (x >= upper) & ~at_lower
     pinned = lower == upper
     for _ in range(max_iter):
-        free = ~(at_lower | at_upper)
-        target = x.copy()
-        if np.any(free):
-            rhs = -(g[free] + H[np.ix_(free, ~free)] @ x[~free])
-            target[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
-        step = target - x
-        # Ratio test: the largest t in [0, 1] keeping x + t * step inside the box.
-        with np.errstate(divide="ignore", invalid="ignore"):
-            limits = np.where(
-                step < -tol, (lower - x) / step, np.where(step > tol, (upper - x) / step, np.inf)
-            )
-        blocking = int(np.argmin(limits))
-        if limits[blocking] < 1.0:
-            x = x + limits[blocking] * step
-            if step[blocking] < 0:
-                x[blocking] = lower[blocking]
-                at_lower[blocking] = True
-            else:
-                x[blocking] = upper[blocking]
-                at_upper[blocking] = True
-            continue
+        bound = at_lower | at_upper
+        if not bound.any():
+            target = np.linalg.solve(H, -g)
+        else:
+            target = x.copy()
+            free = ~bound
+            if free.any():
+                rows = H[free]
+                rhs = -(g[free] + rows[:, bound] @ x[bound])
+                target[free] = np.linalg.solve(rows[:, free], rhs)
+        if not ((target >= lower).all() and (target <= upper).all()):
+            # Ratio test: the largest t in [0, 1) keeping x + t * step inside the box.
+            step = target - x
+            limits = np.full(n, np.inf)
+            np.divide(lower - x, step, out=limits, where=step < -tol)
+            np.divide(upper - x, step, out=limits, where=step > tol)
+            blocking = int(np.argmin(limits))
+            if limits[blocking] < 1.0:
+                x = x + limits[blocking] * step
+                if step[blocking] < 0:
+                    x[blocking] = lower[blocking]
+                    at_lower[blocking] = True
+                else:
+                    x[blocking] = upper[blocking]
+                    at_upper[blocking] = True
+                continue
         x = target
+        if not bound.any():
+            return x
         gradient = H @ x + g
         # Multipliers: at a lower bound the gradient must be >= 0, at an upper one <= 0.
         wrong = np.where(at_lower, -gradient, 0.0) + np.where(at_upper, gradient, 0.0)

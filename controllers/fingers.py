@@ -12,8 +12,7 @@ hand and reopen if it moves away again; τ sets the closing time (about 0.1 s, �
 from __future__ import annotations
 
 import dataclasses
-
-import numpy as np
+import math
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,13 +32,14 @@ class FingerParams:
 
 def closure_target(distance: float, params: FingerParams) -> float:
     """c*(d): 1 inside the hand, 0 far away, smooth in between."""
-    if not np.isfinite(distance):
+    distance = float(distance)
+    if not math.isfinite(distance):
         return 0.0
-    s = np.clip((params.d_open - distance) / (params.d_open - params.d_closed), 0.0, 1.0)
-    return float(s * s * (3.0 - 2.0 * s))
+    s = min(max((params.d_open - distance) / (params.d_open - params.d_closed), 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
 
 
 def step_closure(closure: float, distance: float, dt: float, params: FingerParams) -> float:
     """One exact step of ċ = (c* - c)/τ over dt (stable for any dt)."""
     target = closure_target(distance, params)
-    return float(target + (closure - target) * np.exp(-dt / params.time_constant))
+    return target + (float(closure) - target) * math.exp(-dt / params.time_constant)

@@ -13,6 +13,7 @@ so R converges to R* from every orientation but the antipodal set (angle exactly
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -58,14 +59,14 @@ def rotation_error(R: np.ndarray, R_target: np.ndarray) -> np.ndarray:
     The closed-form log map (scipy's Rotation costs ~100 µs per call at 500 Hz); near a
     half turn, where the skew part vanishes, it falls back to scipy.
     """
-    E = R @ R_target.T
-    cos = float(np.clip(0.5 * (np.trace(E) - 1.0), -1.0, 1.0))
-    skew = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+    E = (R @ R_target.T).tolist()  # scalar math below: this runs at 500 Hz
+    cos = min(max(0.5 * (E[0][0] + E[1][1] + E[2][2] - 1.0), -1.0), 1.0)
     if cos < -0.99:
-        return Rotation.from_matrix(E).as_rotvec()
-    sin = float(np.linalg.norm(skew))
-    angle = np.arctan2(sin, cos)
-    return skew * (angle / sin) if sin > 1e-12 else skew
+        return Rotation.from_matrix(np.array(E)).as_rotvec()
+    sx, sy, sz = 0.5 * (E[2][1] - E[1][2]), 0.5 * (E[0][2] - E[2][0]), 0.5 * (E[1][0] - E[0][1])
+    sin = math.sqrt(sx * sx + sy * sy + sz * sz)
+    scale = math.atan2(sin, cos) / sin if sin > 1e-12 else 1.0
+    return np.array([sx * scale, sy * scale, sz * scale])
 
 
 def pose_ds_twist(

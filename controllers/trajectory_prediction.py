@@ -10,12 +10,14 @@ objects of the demo it moves the path by a few millimetres.
 The intercept point is a point of the predicted path inside the workspace model, reached
 no sooner than ``min_time_to_go``; the first one is the feasible point closest to the hand,
 later ones the feasible point closest to the previous intercept point (so it moves little
-as the prediction improves, as in §3.5).
+as the prediction improves, as in §3.5), searched within ``search_window`` of the previous
+intercept time (the whole horizon again if none is feasible there).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -30,9 +32,12 @@ class PredictionParams:
     horizon: float = 1.0  # s of predicted path searched for an intercept point
     resolution: float = 0.005  # s between candidate points
     min_time_to_go: float = 0.03  # s: closer than this, the intercept point is frozen
+    # s either side of the previous intercept time searched for the next one: the nearest
+    # point to the previous one lies there unless the path jumps (then: the whole horizon).
+    search_window: float = 0.15
 
     def __post_init__(self) -> None:
-        for name in ("start_distance", "horizon", "resolution", "min_time_to_go"):
+        for name in ("start_distance", "horizon", "resolution", "min_time_to_go", "search_window"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a non-negative number, got {value}")
@@ -122,16 +127,32 @@ class BallisticPredictor:
     ) -> Intercept | None:
         """The feasible point of the predicted path nearest the previous intercept point (or,
         for the first choice, nearest the hand); None if the path misses the workspace."""
-        if previous is not None and previous.time - now < self.params.min_time_to_go:
+        p = self.params
+        earliest = now + p.min_time_to_go
+        if previous is not None and previous.time < earliest:
             return previous
-        times, points = self.path(now + self.params.min_time_to_go)
-        if previous is not None:  # the previous time is a candidate too: no grid ratchet
-            times = np.append(times, previous.time)
-            points = np.vstack([points, self.state(previous.time)[0]])
-        inside = np.asarray(feasible(points), dtype=bool)
-        if not np.any(inside):
-            return None
-        anchor = previous.position if previous is not None else np.asarray(hand, dtype=float)
+        if previous is not None:
+            # The grid points of the whole horizon near the previous time, which is a
+            # candidate itself (no grid ratchet).
+            last = math.ceil(p.horizon / p.resolution) - 1  # as np.arange in path()
+            first_k = max(0, math.ceil((previous.time - p.search_window - earliest) / p.resolution))
+            last_k = min(
+                last, math.floor((previous.time + p.search_window - earliest) / p.resolution)
+            )
+            times = np.append(
+                earliest + np.arange(first_k, last_k + 1) * p.resolution, previous.time
+            )
+            points = self.state(times)[0]
+            inside = np.asarray(feasible(points), dtype=bool)
+            if not inside.any():
+                return self.choose_intercept(now, feasible, hand, None)
+            anchor = previous.position
+        else:
+            times, points = self.path(earliest)
+            inside = np.asarray(feasible(points), dtype=bool)
+            if not inside.any():
+                return None
+            anchor = np.asarray(hand, dtype=float)
         candidates = np.flatnonzero(inside)
         best = candidates[np.argmin(np.linalg.norm(points[candidates] - anchor, axis=1))]
         return Intercept(points[best].copy(), float(times[best]))

@@ -17,18 +17,22 @@ larger penalty than the task:
 
 One arm is the case N_R = 1 without inequality rows; the centralized multi-arm IK stacks
 arms (block-diagonal J) and adds self-collision rows through `LinearInequalities`.
-The QP is solved by proxsuite's dense solver, kept between calls and warm-started from
-its previous solution.
+Without inequality rows the QP has only a box, which `controllers.box_qp` solves exactly,
+warm-started from the previous solution (tens of microseconds for one arm); with them,
+proxsuite's dense solver does, kept between calls and warm-started likewise.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 import proxsuite
+
+from controllers.box_qp import solve_box_qp
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,12 +71,12 @@ class JointLimits:
     def n(self) -> int:
         return self.q_min.size
 
-    @property
+    @functools.cached_property
     def lower(self) -> np.ndarray:
         """Conservative lower position bound q⁻."""
         return self.q_min + self.margin
 
-    @property
+    @functools.cached_property
     def upper(self) -> np.ndarray:
         """Conservative upper position bound q⁺."""
         return self.q_max - self.margin
@@ -102,8 +106,9 @@ def joint_velocity_bounds(
     With an explicit Euler step of length dt <= 1/μ the next joint position stays inside
     [q⁻, q⁺] whenever the current one is.
     """
-    lower = np.clip(mu * (limits.lower - q), -limits.qd_max, limits.qd_max)
-    upper = np.clip(mu * (limits.upper - q), -limits.qd_max, limits.qd_max)
+    qd_max = limits.qd_max
+    lower = np.minimum(np.maximum(mu * (limits.lower - q), -qd_max), qd_max)
+    upper = np.minimum(np.maximum(mu * (limits.upper - q), -qd_max), qd_max)
     return lower, upper
 
 
@@ -125,7 +130,7 @@ class QPObjective(NamedTuple):
     upper: np.ndarray
     """θ̇⁺ of Eq. 4.5.3."""
     tasks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
-    """Per arm: (joint indices, J, ξ̇^R, task weights S)."""
+    """Per arm: (its slice of the joint vector, J, ξ̇^R, task weights S)."""
 
 
 class IKSolution(NamedTuple):
@@ -170,7 +175,10 @@ class VelocityIK:
         weights: IKWeights | None = None,
         mu: float | None = None,
         eps_abs: float = 1e-7,
+        solver: Literal["auto", "proxsuite"] = "auto",
     ) -> None:
+        """``solver="auto"`` solves box-only QPs with `controllers.box_qp` and the others
+        with proxsuite; ``"proxsuite"`` always uses proxsuite (for comparisons)."""
         if not limits:
             raise ValueError("VelocityIK needs the limits of at least one arm")
         self.arm_limits = list(limits)
@@ -184,17 +192,23 @@ class VelocityIK:
         self.mu = max(mu or 10.0, self.limits.minimum_intensify_coefficient())
         self.n_q = self.limits.n
         self.n_in = n_inequalities
+        if solver not in ("auto", "proxsuite"):
+            raise ValueError(f"solver must be 'auto' or 'proxsuite', got {solver!r}")
+        self.box_only = solver == "auto" and not self.n_in
         n = self.n_q + self.n_in
+        self._previous: np.ndarray | None = None  # the box-only path's warm start
         self._qp = proxsuite.proxqp.dense.QP(n, 0, self.n_in, True)
         self._qp.settings.eps_abs = eps_abs
         self._qp.settings.eps_rel = 0.0
         self._qp.settings.verbose = False
         self._initialised = False
-        self._splits = np.cumsum([lim.n for lim in self.arm_limits])[:-1]
-
-    def _task_weights(self, dim: int) -> np.ndarray:
+        ends = np.cumsum([lim.n for lim in self.arm_limits])
+        self._blocks = [slice(int(e - lim.n), int(e)) for e, lim in zip(ends, self.arm_limits)]
         w = self.weights
-        return np.array([w.position] * 3 + [w.orientation] * (dim - 3))
+        self._task_weights = [
+            np.array([w.position] * 3 + [w.orientation] * (dim - 3)) for dim in self.task_dims
+        ]
+        self._regularisation = w.damping * np.eye(self.n_q)
 
     def objective(
         self, q: np.ndarray, jacobians: Sequence[np.ndarray], twists: Sequence[np.ndarray]
@@ -207,26 +221,25 @@ class VelocityIK:
             twists: per arm, its desired task velocity ξ̇^R (linear first), shape (task_dim,).
         """
         q = np.asarray(q, dtype=float)
-        if q.shape != (self.n_q,) or not np.all(np.isfinite(q)):
+        if q.shape != (self.n_q,) or not np.isfinite(q).all():
             raise ValueError(f"q must be {self.n_q} finite joint positions")
         if len(jacobians) != len(self.arm_limits) or len(twists) != len(self.arm_limits):
             raise ValueError("give one Jacobian and one twist per arm")
-        H = self.weights.damping * np.eye(self.n_q)
+        H = self._regularisation.copy()
         g = np.zeros(self.n_q)
-        blocks = np.split(np.arange(self.n_q), self._splits)
         tasks = []
-        for idx, J, xi, dim, lim in zip(
-            blocks, jacobians, twists, self.task_dims, self.arm_limits, strict=True
+        for idx, J, xi, S, lim in zip(
+            self._blocks, jacobians, twists, self._task_weights, self.arm_limits, strict=True
         ):
             J = np.asarray(J, dtype=float)
             xi = np.asarray(xi, dtype=float)
-            if J.shape != (dim, lim.n) or xi.shape != (dim,):
-                raise ValueError(f"expected a ({dim}, {lim.n}) Jacobian and a ({dim},) twist")
-            if not (np.all(np.isfinite(J)) and np.all(np.isfinite(xi))):
+            if J.shape != (S.size, lim.n) or xi.shape != (S.size,):
+                raise ValueError(f"expected a ({S.size}, {lim.n}) Jacobian and a ({S.size},) twist")
+            if not (np.isfinite(J).all() and np.isfinite(xi).all()):
                 raise ValueError("Jacobian and twist must be finite")
-            S = self._task_weights(dim)
-            H[np.ix_(idx, idx)] += J.T @ (S[:, None] ** 2 * J)
-            g[idx] -= J.T @ (S**2 * xi)
+            weighted = S[:, None] * J
+            H[idx, idx] += weighted.T @ weighted
+            g[idx] -= weighted.T @ (S * xi)
             tasks.append((idx, J, xi, S))
         lower, upper = joint_velocity_bounds(q, self.limits, self.mu)
         return QPObjective(H, g, lower, upper, tasks)
@@ -245,6 +258,12 @@ class VelocityIK:
         """
         objective = self.objective(q, jacobians, twists)
         lower, upper = objective.lower, objective.upper
+        if self.box_only:
+            if inequalities is not None:
+                raise ValueError("this IK was built without inequality rows")
+            qdot = solve_box_qp(objective.H, objective.g, lower, upper, start=self._previous)
+            self._previous = qdot
+            return IKSolution(qdot, _task_error(objective, qdot), np.zeros(0), 1, True)
         H = np.zeros((self.n_q + self.n_in, self.n_q + self.n_in))
         H[: self.n_q, : self.n_q] = objective.H
         g = np.concatenate([objective.g, np.zeros(self.n_in)])
@@ -285,7 +304,13 @@ class VelocityIK:
         # The solver meets the box to eps_abs; clip so the limits hold exactly.
         qdot = np.clip(x[: self.n_q], lower, upper)
         slack = np.maximum(x[self.n_q :], 0.0)
-        error = np.sqrt(
-            sum(float(np.sum((S * (J @ qdot[i] - xi)) ** 2)) for i, J, xi, S in objective.tasks)
+        return IKSolution(
+            qdot, _task_error(objective, qdot), slack, int(self._qp.results.info.iter), bool(solved)
         )
-        return IKSolution(qdot, error, slack, int(self._qp.results.info.iter), bool(solved))
+
+
+def _task_error(objective: QPObjective, qdot: np.ndarray) -> float:
+    """|S (J q̇ - ξ̇^R)| over all arms' tasks."""
+    return float(
+        np.sqrt(sum(np.sum((S * (J @ qdot[i] - xi)) ** 2) for i, J, xi, S in objective.tasks))
+    )

@@ -7,6 +7,8 @@ import json
 from app.cli import main
 
 KEYS = (
+    "box_qp_us_median",
+    "box_qp_speedup_vs_proxsuite",
     "proxsuite_us_median",
     "proxsuite_us_p99",
     "slsqp_us_median",

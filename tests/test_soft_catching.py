@@ -169,6 +169,34 @@ def test_noisy_prediction_keeps_the_intercept_point_within_a_centimetre(rng) -> 
     assert np.linalg.norm(previous_noisy.position - previous_exact.position) < 0.01
 
 
+def test_windowed_intercept_search_equals_the_whole_horizon(rng) -> None:
+    """Re-choosing near the previous intercept time finds what a search of the whole path
+    finds, on random noisy throws through a ball-shaped workspace."""
+    centre = np.array([0.5, 0.0, 1.2])
+
+    def feasible(points):
+        return np.linalg.norm(points - centre, axis=-1) < 0.4
+
+    for _ in range(20):
+        p0 = np.array([2.0, 0.0, 1.2]) + rng.uniform(-0.2, 0.2, 3)
+        aim = centre + rng.uniform(-0.3, 0.3, 3)
+        flight = rng.uniform(0.35, 0.5)
+        v0 = (aim - p0 - 0.5 * GRAVITY * flight**2) / flight
+        windowed, whole = (
+            BallisticPredictor(),
+            BallisticPredictor(PredictionParams(search_window=5.0)),
+        )
+        a = b = None
+        for t in np.arange(0, flight, 1 / 240):
+            position = _ballistic(p0, v0, np.array([t]))[0] + rng.uniform(-0.004, 0.004, 3)
+            if windowed.add(t, position) & whole.add(t, position):
+                a = windowed.choose_intercept(t, feasible, centre, a)
+                b = whole.choose_intercept(t, feasible, centre, b)
+                assert (a is None) == (b is None)
+                if a is not None:
+                    np.testing.assert_allclose(a.position, b.position, atol=1e-9)
+
+
 def test_prediction_refuses_bad_measurements() -> None:
     predictor = BallisticPredictor()
     with pytest.raises(ValueError):

@@ -140,6 +140,37 @@ def test_stacked_arms_without_coupling_equal_separate_solves(rng) -> None:
         np.testing.assert_allclose(joint[7:], alone_b.solve(q[7:], [Jb], [tb]).qdot, atol=1e-4)
 
 
+def test_box_qp_path_matches_proxsuite_on_saturated_problems(rng) -> None:
+    limits = JointLimits(-np.ones(7) * 3, np.ones(7) * 3, np.ones(7) * 1.2)
+    box, prox = VelocityIK([limits]), VelocityIK([limits], solver="proxsuite")
+    assert box.box_only and not prox.box_only
+    saturated = 0
+    for _ in range(200):
+        q = rng.uniform(-2.9, 2.9, 7)
+        J, twist = rng.normal(size=(6, 7)), rng.normal(size=6) * rng.uniform(0.1, 6.0)
+        a, b = box.solve(q, [J], [twist]), prox.solve(q, [J], [twist])
+        qp = box.objective(q, [J], [twist])
+        x = a.qdot
+        assert np.all(x >= qp.lower) and np.all(x <= qp.upper)
+        # Optimality (KKT) of the box solution: zero gradient on free joints, the right sign
+        # at active bounds.
+        gradient = qp.H @ x + qp.g
+        scale = 1e-9 * max(1.0, float(np.abs(qp.g).max()))
+        at_lower, at_upper = x <= qp.lower, x >= qp.upper
+        free = ~(at_lower | at_upper)
+        assert np.all(np.abs(gradient[free]) < scale)
+        assert np.all(gradient[at_lower] > -scale) and np.all(gradient[at_upper] < scale)
+        # proxsuite stops at eps_abs; on this badly conditioned cost (only the damping W
+        # curves J's null space) that can leave 1e-3 in q̇ and a little in the cost.
+        cost = [0.5 * v @ qp.H @ v + qp.g @ v for v in (x, b.qdot)]
+        assert cost[0] <= cost[1] + 1e-9
+        assert cost[1] - cost[0] < 1e-3 * max(1.0, abs(cost[0]))
+        saturated += bool(np.any(at_lower | at_upper))
+    assert saturated > 50, "the comparison must include problems at the speed limits"
+    with pytest.raises(ValueError, match="solver"):
+        VelocityIK([limits], solver="osqp")
+
+
 @pytest.mark.parametrize(
     ("q", "twist", "message"),
     [
