@@ -116,9 +116,7 @@ def learn_catching_ds(
     demos = generate_demonstrations(n_demos, seed)
     generation_time = time.perf_counter() - start
     x, xd, xdd = attractor_frame_data(demos)
-    model = fit_second_order(
-        x, xd, xdd, seed=seed, decay_rate=DECAY_RATE, min_damping=MIN_DAMPING
-    )
+    model = fit_second_order(x, xd, xdd, seed=seed, decay_rate=DECAY_RATE, min_damping=MIN_DAMPING)
     report = {
         "command": f"compliant-ds learn catching-ds --demos {n_demos} --seed {seed}",
         "demos_requested": n_demos,

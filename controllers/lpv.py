@@ -146,17 +146,14 @@ def damping_lmi(companion: np.ndarray, lyapunov: np.ndarray, min_damping: float)
     phi = np.arccos(min_damping)
     at_p = companion.T @ lyapunov
     sym, skew = at_p + at_p.T, at_p - at_p.T  # ĀᵀP + PĀ and ĀᵀP - PĀ (P symmetric)
-    return np.block([[np.sin(phi) * sym, np.cos(phi) * skew], [-np.cos(phi) * skew, np.sin(phi) * sym]])
+    s, c = np.sin(phi), np.cos(phi)
+    return np.block([[s * sym, c * skew], [-c * skew, s * sym]])
 
 
-def min_damping_certified(
-    companions: np.ndarray, lyapunov: np.ndarray, min_damping: float
-) -> bool:
+def min_damping_certified(companions: np.ndarray, lyapunov: np.ndarray, min_damping: float) -> bool:
     """Whether every mode, and so every frozen Ā(θ), is damped by more than ζ (with P)."""
     p = 0.5 * (lyapunov + lyapunov.T)
-    return all(
-        np.linalg.eigvalsh(damping_lmi(a, p, min_damping))[-1] < 0.0 for a in companions
-    )
+    return all(np.linalg.eigvalsh(damping_lmi(a, p, min_damping))[-1] < 0.0 for a in companions)
 
 
 def _check_modes(matrices: np.ndarray, k: int, dim: int, name: str) -> np.ndarray:

@@ -203,7 +203,9 @@ class VelocityIK:
         self._qp.settings.verbose = False
         self._initialised = False
         ends = np.cumsum([lim.n for lim in self.arm_limits])
-        self._blocks = [slice(int(e - lim.n), int(e)) for e, lim in zip(ends, self.arm_limits)]
+        self._blocks = [
+            slice(int(e - lim.n), int(e)) for e, lim in zip(ends, self.arm_limits, strict=True)
+        ]
         w = self.weights
         self._task_weights = [
             np.array([w.position] * 3 + [w.orientation] * (dim - 3)) for dim in self.task_dims
