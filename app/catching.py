@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 from typing import Literal
 
 import numpy as np
@@ -208,7 +209,7 @@ class CatchingController:
             if ramp == 0.0:
                 self.phase = Phase.HOLDING
         seen = self.last_seen if self.last_seen is not None else obj_position
-        self.closure = step_closure(self.closure, float(np.linalg.norm(seen - x)), dt, p.fingers)
+        self.closure = step_closure(self.closure, _norm(seen - x), dt, p.fingers)
         arm.set_hand_closure(self.closure)
         twist = np.concatenate([self.v_d + p.tracking_gain * (self.x_d - x), self._omega(R)])
         qdot = self.ik.solve(arm.q, [jac], [twist]).qdot
@@ -294,8 +295,14 @@ class CatchingController:
         tel = self.telemetry
         tel.time = t
         tel.gamma = self.gamma
-        tel.distance = float(np.linalg.norm(obj_position - x))
-        tel.relative_speed = float(np.linalg.norm(obj_velocity - palm_velocity))
+        tel.distance = _norm(obj_position - x)
+        tel.relative_speed = _norm(obj_velocity - palm_velocity)
         if self.phase is Phase.STOPPING and tel.distance_at_intercept is None:
             tel.distance_at_intercept = tel.distance
             tel.relative_speed_at_intercept = tel.relative_speed
+
+
+def _norm(v: np.ndarray) -> float:
+    """|v| of a 3-vector in scalar arithmetic (np.linalg.norm costs more at 500 Hz)."""
+    x, y, z = v.tolist()
+    return math.sqrt(x * x + y * y + z * z)

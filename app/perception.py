@@ -9,6 +9,7 @@ lost with probability ``dropout``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -48,7 +49,7 @@ class MotionCapture:
     def observe(self, time: float, true_position: np.ndarray) -> Measurement | None:
         """The measurement of the tick that ``time`` has reached, if one is due and not lost."""
         # Ticks are counted, not accumulated, so rounding never adds or drops one.
-        tick = int(np.floor(time * self.params.rate_hz + 1e-9))
+        tick = math.floor(time * self.params.rate_hz + 1e-9)
         if tick <= self._last_tick:
             return None
         self._last_tick = tick

@@ -34,20 +34,20 @@ def solve_box_qp(
     rounding depends on it.
     """
     n = g.shape[0]
-    if np.any(lower > upper):
+    if (lower > upper).any():
         raise ValueError("empty box: some lower bound exceeds its upper bound")
-    x = np.clip(np.zeros(n) if start is None else start, lower, upper)
+    x = np.minimum(np.maximum(np.zeros(n) if start is None else start, lower), upper)
     at_lower = x <= lower
     at_upper = (x >= upper) & ~at_lower
-    pinned = lower == upper
     for _ in range(max_iter):
         bound = at_lower | at_upper
-        if not bound.any():
+        free = ~bound
+        n_free = int(free.sum())
+        if n_free == n:
             target = np.linalg.solve(H, -g)
         else:
             target = x.copy()
-            free = ~bound
-            if free.any():
+            if n_free:
                 rows = H[free]
                 rhs = -(g[free] + rows[:, bound] @ x[bound])
                 target[free] = np.linalg.solve(rows[:, free], rhs)
@@ -68,12 +68,12 @@ def solve_box_qp(
                     at_upper[blocking] = True
                 continue
         x = target
-        if not bound.any():
+        if n_free == n:
             return x
         gradient = H @ x + g
         # Multipliers: at a lower bound the gradient must be >= 0, at an upper one <= 0.
         wrong = np.where(at_lower, -gradient, 0.0) + np.where(at_upper, gradient, 0.0)
-        wrong[pinned] = 0.0  # a variable with lower == upper has nowhere to go
+        wrong[lower == upper] = 0.0  # a variable with lower == upper has nowhere to go
         worst = int(np.argmax(wrong))
         if wrong[worst] <= tol * max(1.0, float(np.abs(gradient).max())):
             return x

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import functools
 import json
 import os
 from collections.abc import Mapping
@@ -64,6 +65,7 @@ class GMMScheduling:
     means: np.ndarray  # (K, n)
     covariances: np.ndarray  # (K, n, n)
     _whitening: np.ndarray = dataclasses.field(init=False, repr=False, compare=False)
+    _whitening_t: np.ndarray = dataclasses.field(init=False, repr=False, compare=False)
     _log_norm: np.ndarray = dataclasses.field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -87,6 +89,7 @@ class GMMScheduling:
         for name, value in (("priors", priors), ("means", means), ("covariances", covariances)):
             object.__setattr__(self, name, value)
         object.__setattr__(self, "_whitening", np.linalg.inv(cholesky))
+        object.__setattr__(self, "_whitening_t", np.transpose(self._whitening, (0, 2, 1)).copy())
         object.__setattr__(self, "_log_norm", np.log(priors) - log_det_half - 0.5 * n * _LOG_2PI)
 
     @property
@@ -99,11 +102,16 @@ class GMMScheduling:
 
     def log_weighted_densities(self, z: np.ndarray) -> np.ndarray:
         """log(π^k N(z | μ^k, Σ^k)) for a batch z of shape (N, n): shape (N, K)."""
-        white = np.einsum("kij,nkj->nki", self._whitening, z[:, None, :] - self.means)
-        return self._log_norm - 0.5 * np.einsum("nki,nki->nk", white, white)
+        # (K, N, n): every point whitened by every component, one batched matmul.
+        white = (z[None, :, :] - self.means[:, None, :]) @ self._whitening_t
+        return self._log_norm - 0.5 * (white * white).sum(axis=-1).T
 
     def weights(self, z: np.ndarray) -> np.ndarray:
         """θ(z): shape (K,) for one state, (N, K) for a batch; rows sum to one."""
+        if isinstance(z, np.ndarray) and z.shape == (self.dim,):  # one state: the 500 Hz path
+            log_p = self.log_weighted_densities(z[None])[0]
+            theta = np.exp(log_p - log_p.max())
+            return theta / theta.sum()
         batch, single = _as_batch(z, self.dim, "z")
         if self.n_components == 1:
             theta = np.ones((batch.shape[0], 1))
@@ -270,11 +278,15 @@ class SecondOrderLPV(_LPVBase):
 
     def scheduled_matrices(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A_1(θ) = Σθ^k A_1^k and A_2(θ) = Σθ^k A_2^k at one state (Eq. 3.3.3)."""
-        theta = self.scheduling.weights(np.concatenate([x, xd]))
         d = self.dim
-        return (theta @ self.A1.reshape(-1, d * d)).reshape(d, d), (
-            theta @ self.A2.reshape(-1, d * d)
-        ).reshape(d, d)
+        mixed = self.scheduling.weights(np.concatenate([x, xd])) @ self._stacked_modes
+        return mixed[: d * d].reshape(d, d), mixed[d * d :].reshape(d, d)
+
+    @functools.cached_property
+    def _stacked_modes(self) -> np.ndarray:
+        """[vec A_1^k, vec A_2^k] per component, shape (K, 2D²): one product mixes both."""
+        k = self.n_components
+        return np.hstack([self.A1.reshape(k, -1), self.A2.reshape(k, -1)])
 
     def acceleration(self, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
         """ξ̈ for one state (D,), (D,) or a batch (N, D), (N, D)."""

@@ -155,20 +155,26 @@ def softness_rows(
 ) -> tuple[list[AffineRow], np.ndarray, np.ndarray]:
     """The affine constraints of Table 3.1 in γ̈, and ξ̈[i+1] = a + b γ̈."""
     dt = params.dt
-    matrices = ds.matrices(xi, xi_dot)
+    a1, a2 = ds.matrices(xi, xi_dot)
     g_pred, gd_pred = gamma + gamma_dot * dt, gamma_dot  # γ[i+1], γ̇[i+1] at γ̈ = 0
-    a = ds.acceleration(xi, xi_dot, obj, g_pred, gd_pred, 0.0, matrices)
-    b = ds.acceleration(xi, xi_dot, obj, g_pred + dt * dt, gd_pred + dt, 1.0, matrices) - a
+    a = ds.acceleration(xi, xi_dot, obj, g_pred, gd_pred, 0.0, (a1, a2))
+    # ∂ξ̈/∂γ̈ of Eq. 3.3.5 through γ[i+1] = γ_pred + Δt²γ̈, γ̇[i+1] = γ̇_pred + Δtγ̈ and γ̈.
+    p, v = obj.position, obj.velocity
+    b = p + dt * (2.0 * v - a2 @ p) + dt * dt * (obj.acceleration - a1 @ p - a2 @ v)
     rows = [
         AffineRow(g_pred, dt * dt, params.gamma_min, params.gamma_max, "alg-1-1"),
         AffineRow(gamma_dot, dt, -params.upsilon, params.upsilon, "alg-1-2"),
     ]
-    v0, v1 = xi_dot + dt * a, dt * b
-    for axis in range(a.shape[0]):
-        vmax, amax = limits.velocity[axis], limits.acceleration[axis]
+    # Python floats from here: eight scalar rows are cheaper than numpy scalars.
+    v0, v1 = (xi_dot + dt * a).tolist(), (dt * b).tolist()
+    a_list, b_list = a.tolist(), b.tolist()
+    vmax, amax = limits.velocity.tolist(), limits.acceleration.tolist()
+    for axis in range(len(a_list)):
         label = "xyz"[axis] if axis < 3 else str(axis)
-        rows.append(AffineRow(v0[axis], v1[axis], -vmax, vmax, f"alg-1-6 {label}"))
-        rows.append(AffineRow(a[axis], b[axis], -amax, amax, f"alg-1-7 {label}"))
+        rows.append(AffineRow(v0[axis], v1[axis], -vmax[axis], vmax[axis], f"alg-1-6 {label}"))
+        rows.append(
+            AffineRow(a_list[axis], b_list[axis], -amax[axis], amax[axis], f"alg-1-7 {label}")
+        )
     return rows, a, b
 
 

@@ -34,7 +34,7 @@ class PredictionParams:
     min_time_to_go: float = 0.03  # s: closer than this, the intercept point is frozen
     # s either side of the previous intercept time searched for the next one: the nearest
     # point to the previous one lies there unless the path jumps (then: the whole horizon).
-    search_window: float = 0.15
+    search_window: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("start_distance", "horizon", "resolution", "min_time_to_go", "search_window"):
@@ -77,7 +77,7 @@ class BallisticPredictor:
     def add(self, t: float, position: np.ndarray) -> bool:
         """Add a measurement; returns True when the prediction was (re)computed."""
         position = np.asarray(position, dtype=float)
-        if position.shape != (3,) or not np.all(np.isfinite(position)) or not np.isfinite(t):
+        if position.shape != (3,) or not np.isfinite(position).all() or not math.isfinite(t):
             raise ValueError("a measurement needs a finite time and a finite 3-D position")
         if t <= self._last_time:
             raise ValueError("measurements must come in increasing time")
@@ -90,7 +90,8 @@ class BallisticPredictor:
         self._moments += (1.0, tau, tau * tau)
         self._sums[0] += y
         self._sums[1] += tau * y
-        if np.linalg.norm(position - p_first) < self.params.start_distance:
+        dx, dy, dz = (position - p_first).tolist()
+        if math.sqrt(dx * dx + dy * dy + dz * dz) < self.params.start_distance:
             return False
         n, s1, s2 = self._moments
         det = n * s2 - s1 * s1
@@ -107,6 +108,10 @@ class BallisticPredictor:
         if self._fit is None:
             raise RuntimeError("no prediction yet: the object has not flown far enough")
         t0, p0, v0 = self._fit
+        if isinstance(t, float | int):  # one time: scalar arithmetic, no broadcasting
+            tau = float(t) - t0
+            velocity = v0 + tau * self.gravity
+            return p0 + tau * (v0 + 0.5 * tau * self.gravity), velocity, self.gravity.copy()
         tau = np.asarray(t, dtype=float) - t0
         tau_col = tau[..., None]
         position = p0 + v0 * tau_col + 0.5 * self.gravity * tau_col**2

@@ -48,9 +48,17 @@ class WorkspaceModel:
         return float(values[0]) if points.ndim == 1 else values
 
     def contains(self, x: np.ndarray) -> np.ndarray | bool:
-        """δ <= p(ξ; θ^W) (Alg-1-8): True where ξ is a feasible position."""
-        inside = np.asarray(self.log_likelihood(x)) >= self.log_threshold
-        return bool(inside) if inside.ndim == 0 else inside
+        """δ <= p(ξ; θ^W) (Alg-1-8): True where ξ is a feasible position (never for a
+        non-finite one)."""
+        points = np.asarray(x, dtype=float)
+        batch = points[None] if points.ndim == 1 else points
+        if batch.ndim != 2 or batch.shape[1] != self.gmm.dim:
+            raise ValueError(f"points must have {self.gmm.dim} coordinates, got {points.shape}")
+        # Σ_k π^k N_k / δ >= 1 without the log: the terms are bounded above (by the
+        # largest normaliser over δ), so nothing overflows; NaN compares False.
+        ratio = np.exp(self.gmm.log_weighted_densities(batch) - self.log_threshold).sum(axis=1)
+        inside = ratio >= 1.0
+        return bool(inside[0]) if points.ndim == 1 else inside
 
     def save(self, path: str | os.PathLike[str]) -> None:
         np.savez(

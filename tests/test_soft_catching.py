@@ -105,6 +105,12 @@ def test_softness_step_respects_its_constraints_and_matches_brute_force(catching
             value = row.c + row.d * step.gamma_ddot
             assert row.lo - 1e-6 <= value <= row.hi + 1e-6, row.name
         np.testing.assert_allclose(step.xi_ddot, a + b * step.gamma_ddot)
+        # ξ̈[i+1] = a + bγ̈ is Eq. 3.3.5 evaluated at the updated γ, γ̇ and γ̈.
+        trial = rng.uniform(-300.0, 300.0)
+        direct = catching_ds.acceleration(
+            xi, xi_dot, obj, gamma + gamma_dot * dt + dt * dt * trial, gamma_dot + dt * trial, trial
+        )
+        np.testing.assert_allclose(a + b * trial, direct, rtol=1e-10, atol=1e-9)
         # Brute force over γ̈ on a fine grid of the Alg-1-1/1-2 interval.
         lo = max(
             (params.gamma_min - gamma - gamma_dot * dt) / dt**2, (-params.upsilon - gamma_dot) / dt
