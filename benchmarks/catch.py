@@ -1,10 +1,12 @@
 """Catching controller cost: the whole 500 Hz step and the softness step against COBYLA.
 
 The controller step (perception, prediction, intercept choice, Eq. 3.3.5 with the exact
-softness step, orientation, fingers and the QP IK) is timed inside real headless throws;
-physics is not included. Every softness problem met on the way is recorded and solved
-again by our exact step and by scipy's COBYLA (the thesis' solver, there with a 1 ms
-budget) in the same process, so their ratio is fair. Figures are medians.
+softness step, orientation, fingers and the QP IK) is timed inside real headless throws,
+from each throw to its outcome, overall and per phase (waiting for a prediction, catching,
+stopping, holding); physics is not included. Every softness problem met on the way is
+recorded and solved again by our exact step and by scipy's COBYLA (the thesis' solver,
+there with a 1 ms budget) in the same process, so their ratio is fair. Figures are
+medians.
 
 Run: ``compliant-ds bench catch --json benchmarks/results/catch.json``.
 """
@@ -22,8 +24,9 @@ from app.thrown_objects import OBJECTS
 from controllers.soft_catching import maximise_softness, softness_rows
 
 
-def _record_problems(n_throws: int, seed: int) -> tuple[list[float], list[tuple]]:
-    """Controller step times (µs) and the softness problems of ``n_throws`` soft throws."""
+def _record_problems(n_throws: int, seed: int) -> tuple[list[tuple[str, float]], list[tuple]]:
+    """(phase, controller step time in µs) of every step from each throw to its outcome, and
+    the softness problems of ``n_throws`` soft throws."""
     from app.scenes.catch import CatchScene
 
     problems: list[tuple] = []
@@ -33,7 +36,7 @@ def _record_problems(n_throws: int, seed: int) -> tuple[list[float], list[tuple]
         problems.append((args, kwargs))
         return original(*args, **kwargs)
 
-    step_times: list[float] = []
+    step_times: list[tuple[str, float]] = []
     catching.maximise_softness = recording  # a measurement harness: restored below
     try:
         for i in range(n_throws):
@@ -42,15 +45,17 @@ def _record_problems(n_throws: int, seed: int) -> tuple[list[float], list[tuple]
             controller = scene.catcher
             timed = controller.step
 
-            def timed_step(*args, timed=timed):
+            for _ in range(250):
+                scene.sim.step()
+
+            def timed_step(*args, timed=timed, controller=controller):
+                phase = controller.phase.value
                 start = time.perf_counter_ns()
                 out = timed(*args)
-                step_times.append((time.perf_counter_ns() - start) / 1e3)
+                step_times.append((phase, (time.perf_counter_ns() - start) / 1e3))
                 return out
 
             controller.step = timed_step
-            for _ in range(250):
-                scene.sim.step()
             scene.throw(scene.random_throw())
             while scene.outcome is None and scene.sim.time < 3.0:
                 scene.sim.step()
@@ -92,10 +97,18 @@ def run_catch_benchmark(
         maximise_softness(*args, **kwargs)
         exact.append((time.perf_counter_ns() - start) / 1e3)
     cobyla = [_cobyla(args, kwargs) for args, kwargs in problems]
-    steps = np.array(step_times)
+    steps = np.array([t for _, t in step_times])
+    per_phase = {
+        f"controller_step_us_median_{phase.value}": float(
+            np.median([t for p, t in step_times if p == phase.value])
+        )
+        for phase in catching.Phase
+        if any(p == phase.value for p, _ in step_times)
+    }
     return {
         "controller_step_us_median": float(np.median(steps)),
         "controller_step_us_p99": float(np.percentile(steps, 99)),
+        **per_phase,
         "softness_step_us_median": float(np.median(exact)),
         "cobyla_softness_step_us_median": float(np.median(cobyla)),
         "speedup_vs_cobyla": float(np.median(cobyla) / np.median(exact)),

@@ -11,7 +11,8 @@ The intercept point is a point of the predicted path inside the workspace model,
 no sooner than ``min_time_to_go``; the first one is the feasible point closest to the hand,
 later ones the feasible point closest to the previous intercept point (so it moves little
 as the prediction improves, as in §3.5), searched within ``search_window`` of the previous
-intercept time (the whole horizon again if none is feasible there).
+intercept time (the whole horizon again if none is feasible there) and at most every
+``reselect_interval``.
 """
 
 from __future__ import annotations
@@ -35,9 +36,14 @@ class PredictionParams:
     # s either side of the previous intercept time searched for the next one: the nearest
     # point to the previous one lies there unless the path jumps (then: the whole horizon).
     search_window: float = 0.1
+    # s between re-choices of the intercept point (the fit itself is redone at every
+    # measurement); the thesis re-chose it about 29 times in a 0.33 s flight (88 Hz).
+    reselect_interval: float = 0.008
 
     def __post_init__(self) -> None:
-        for name in ("start_distance", "horizon", "resolution", "min_time_to_go", "search_window"):
+        names = ("start_distance", "horizon", "resolution", "min_time_to_go", "search_window",
+                 "reselect_interval")  # fmt: skip
+        for name in names:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a non-negative number, got {value}")
@@ -63,6 +69,7 @@ class BallisticPredictor:
     def reset(self) -> None:
         self._first: tuple[float, np.ndarray] | None = None
         self._last_time = -np.inf
+        self._last_choice = -np.inf  # when choose_intercept last searched the path
         # Normal equations of the fit, accumulated: [n, Στ, Στ²] and [Σy, Στy] with
         # y = p - gτ²/2, so each refit costs O(1) however long the flight.
         self._moments = np.zeros(3)
@@ -134,8 +141,11 @@ class BallisticPredictor:
         for the first choice, nearest the hand); None if the path misses the workspace."""
         p = self.params
         earliest = now + p.min_time_to_go
-        if previous is not None and previous.time < earliest:
+        if previous is not None and (
+            previous.time < earliest or now - self._last_choice < p.reselect_interval
+        ):
             return previous
+        self._last_choice = now
         if previous is not None:
             # The grid points of the whole horizon near the previous time, which is a
             # candidate itself (no grid ratchet).
