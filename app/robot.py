@@ -136,7 +136,7 @@ class Arm:
         return float(np.clip((np.mean(angles) - _OPEN[0]) / (_CLOSED[0] - _OPEN[0]), 0, 1))
 
 
-_OPEN = np.array([-0.7, 0.0])
+_OPEN = np.array([-0.9, 0.0])  # splayed wide: a brick enters the crown without jamming
 _CLOSED = np.array([1.35, 1.0])
 _HAND_OPEN = np.tile(_OPEN, HAND_FINGERS)
 _HAND_TRAVEL = np.tile(_CLOSED - _OPEN, HAND_FINGERS)

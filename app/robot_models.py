@@ -238,7 +238,7 @@ def _finger(index: int, n_fingers: int) -> str:
     return f"""
     <body name="finger{index}_proximal" pos="{0.046 * c:.5g} {0.046 * s:.5g} 0.018"
           gravcomp="1">
-      <joint name="finger{index}_proximal" axis="{_fmt(axis)}" range="-0.8 1.6"
+      <joint name="finger{index}_proximal" axis="{_fmt(axis)}" range="-1.0 1.6"
              armature="0.0005" damping="0.01"/>
       <geom class="hand_finger" type="capsule" size="0.012" fromto="0 0 0 0 0 0.05"/>
       <body name="finger{index}_distal" pos="0 0 0.05" gravcomp="1">
@@ -265,7 +265,7 @@ def hand_mjcf(n_fingers: int = HAND_FINGERS) -> str:
     fingers = "".join(_finger(i, n_fingers) for i in range(n_fingers))
     actuators = "\n".join(
         f'  <position name="finger{i}_{part}" joint="finger{i}_{part}" kp="{FINGER_KP}" '
-        f'kv="{FINGER_KV}" ctrlrange="-0.8 1.6"/>'
+        f'kv="{FINGER_KV}" ctrlrange="-1.0 1.6"/>'
         for i in range(n_fingers)
         for part in ("proximal", "distal")
     )

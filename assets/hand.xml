@@ -32,7 +32,7 @@
       <site name="palm" pos="0 0 0.04" size="0.008" rgba="0.1 0.6 1 0.0"/>
     <body name="finger0_proximal" pos="0.046 0 0.018"
           gravcomp="1">
-      <joint name="finger0_proximal" axis="0 -1 0" range="-0.8 1.6"
+      <joint name="finger0_proximal" axis="0 -1 0" range="-1.0 1.6"
              armature="0.0005" damping="0.01"/>
       <geom class="hand_finger" type="capsule" size="0.012" fromto="0 0 0 0 0 0.05"/>
       <body name="finger0_distal" pos="0 0 0.05" gravcomp="1">
@@ -44,7 +44,7 @@
     </body>
     <body name="finger1_proximal" pos="-0.023 0.039837 0.018"
           gravcomp="1">
-      <joint name="finger1_proximal" axis="0.866025403784 0.5 0" range="-0.8 1.6"
+      <joint name="finger1_proximal" axis="0.866025403784 0.5 0" range="-1.0 1.6"
              armature="0.0005" damping="0.01"/>
       <geom class="hand_finger" type="capsule" size="0.012" fromto="0 0 0 0 0 0.05"/>
       <body name="finger1_distal" pos="0 0 0.05" gravcomp="1">
@@ -56,7 +56,7 @@
     </body>
     <body name="finger2_proximal" pos="-0.023 -0.039837 0.018"
           gravcomp="1">
-      <joint name="finger2_proximal" axis="-0.866025403784 0.5 0" range="-0.8 1.6"
+      <joint name="finger2_proximal" axis="-0.866025403784 0.5 0" range="-1.0 1.6"
              armature="0.0005" damping="0.01"/>
       <geom class="hand_finger" type="capsule" size="0.012" fromto="0 0 0 0 0 0.05"/>
       <body name="finger2_distal" pos="0 0 0.05" gravcomp="1">
@@ -69,11 +69,11 @@
     </body>
   </worldbody>
   <actuator>
-  <position name="finger0_proximal" joint="finger0_proximal" kp="8.0" kv="0.15" ctrlrange="-0.8 1.6"/>
-  <position name="finger0_distal" joint="finger0_distal" kp="8.0" kv="0.15" ctrlrange="-0.8 1.6"/>
-  <position name="finger1_proximal" joint="finger1_proximal" kp="8.0" kv="0.15" ctrlrange="-0.8 1.6"/>
-  <position name="finger1_distal" joint="finger1_distal" kp="8.0" kv="0.15" ctrlrange="-0.8 1.6"/>
-  <position name="finger2_proximal" joint="finger2_proximal" kp="8.0" kv="0.15" ctrlrange="-0.8 1.6"/>
-  <position name="finger2_distal" joint="finger2_distal" kp="8.0" kv="0.15" ctrlrange="-0.8 1.6"/>
+  <position name="finger0_proximal" joint="finger0_proximal" kp="8.0" kv="0.15" ctrlrange="-1.0 1.6"/>
+  <position name="finger0_distal" joint="finger0_distal" kp="8.0" kv="0.15" ctrlrange="-1.0 1.6"/>
+  <position name="finger1_proximal" joint="finger1_proximal" kp="8.0" kv="0.15" ctrlrange="-1.0 1.6"/>
+  <position name="finger1_distal" joint="finger1_distal" kp="8.0" kv="0.15" ctrlrange="-1.0 1.6"/>
+  <position name="finger2_proximal" joint="finger2_proximal" kp="8.0" kv="0.15" ctrlrange="-1.0 1.6"/>
+  <position name="finger2_distal" joint="finger2_distal" kp="8.0" kv="0.15" ctrlrange="-1.0 1.6"/>
   </actuator>
 </mujoco>
