@@ -26,6 +26,8 @@ per-axis bounds |J| q̇_max and |J̇| q̇_max + |J| q̈_max (absolute values ent
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -170,19 +172,24 @@ def softness_rows(
     a_list, b_list = a.tolist(), b.tolist()
     vmax, amax = limits.velocity.tolist(), limits.acceleration.tolist()
     for axis in range(len(a_list)):
-        label = "xyz"[axis] if axis < 3 else str(axis)
-        rows.append(AffineRow(v0[axis], v1[axis], -vmax[axis], vmax[axis], f"alg-1-6 {label}"))
-        rows.append(
-            AffineRow(a_list[axis], b_list[axis], -amax[axis], amax[axis], f"alg-1-7 {label}")
-        )
+        speed_name, accel_name = _row_names(axis)
+        rows.append(AffineRow(v0[axis], v1[axis], -vmax[axis], vmax[axis], speed_name))
+        rows.append(AffineRow(a_list[axis], b_list[axis], -amax[axis], amax[axis], accel_name))
     return rows, a, b
 
 
+@functools.cache
+def _row_names(axis: int) -> tuple[str, str]:
+    label = "xyz"[axis] if axis < 3 else str(axis)
+    return f"alg-1-6 {label}", f"alg-1-7 {label}"
+
+
 def _interval(row: AffineRow) -> tuple[float, float]:
-    if abs(row.d) < 1e-15:
-        return (-np.inf, np.inf) if row.lo <= row.c <= row.hi else (np.inf, -np.inf)
-    ends = sorted(((row.lo - row.c) / row.d, (row.hi - row.c) / row.d))
-    return ends[0], ends[1]
+    c, d, lo, hi = row.c, row.d, row.lo, row.hi
+    if abs(d) < 1e-15:
+        return (-math.inf, math.inf) if lo <= c <= hi else (math.inf, -math.inf)
+    first, second = (lo - c) / d, (hi - c) / d
+    return (first, second) if first <= second else (second, first)
 
 
 def maximise_softness(
@@ -217,7 +224,7 @@ def maximise_softness(
         if r_hi <= hi:
             high_name = row.name
         lo, hi = new_lo, new_hi
-    if not np.isfinite(hi):  # only possible if Alg-1-1 itself was dropped: hold γ̇
+    if not math.isfinite(hi):  # only possible if Alg-1-1 itself was dropped: hold γ̇
         lo = hi = -gamma_dot / params.dt
         high_name = "hold"
     choice, binding = hi, high_name
@@ -225,7 +232,11 @@ def maximise_softness(
     def positions(s: np.ndarray) -> np.ndarray:
         return xi + params.dt * (xi_dot + params.dt * (a + np.outer(s, b)))
 
-    if position_feasible is not None and not position_feasible(positions(np.array([hi])))[0]:
+    dt = params.dt
+    if (
+        position_feasible is not None
+        and not position_feasible((xi + dt * (xi_dot + dt * (a + hi * b)))[None])[0]
+    ):
         # ξ[i+1] moves along a line as γ̈ varies: scan it, then bisect above the largest
         # feasible sample (the workspace need not be convex along that line).
         samples = np.linspace(lo, hi, WORKSPACE_SAMPLES)
@@ -242,7 +253,6 @@ def maximise_softness(
             choice, binding = feasible, "workspace"
         else:  # no γ̈ keeps ξ in the workspace: the smallest γ pulls towards the intercept
             choice, binding = lo, f"{low_name} (workspace unreachable)"
-    dt = params.dt
     return SoftnessStep(
         float(choice),
         float(gamma + gamma_dot * dt + choice * dt * dt),
