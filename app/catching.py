@@ -253,7 +253,7 @@ class CatchingController:
 
     def _omega(self, R: np.ndarray) -> np.ndarray:
         w = -self.params.orientation_gain * rotation_error(R, self.R_d)
-        speed = np.linalg.norm(w)
+        speed = _norm(w)
         limit = self.params.max_angular_speed
         return w * (limit / speed) if speed > limit else w
 

@@ -16,6 +16,7 @@ factorisation of a 7x7 matrix.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg.lapack import dposv
 
 
 def solve_box_qp(
@@ -44,13 +45,13 @@ def solve_box_qp(
         free = ~bound
         n_free = int(free.sum())
         if n_free == n:
-            target = np.linalg.solve(H, -g)
+            target = _solve_spd(H, -g)
         else:
             target = x.copy()
             if n_free:
                 rows = H[free]
                 rhs = -(g[free] + rows[:, bound] @ x[bound])
-                target[free] = np.linalg.solve(rows[:, free], rhs)
+                target[free] = _solve_spd(rows[:, free], rhs)
         if not ((target >= lower).all() and (target <= upper).all()):
             # Ratio test: the largest t in [0, 1) keeping x + t * step inside the box.
             step = target - x
@@ -79,3 +80,11 @@ def solve_box_qp(
             return x
         at_lower[worst] = at_upper[worst] = False
     raise RuntimeError("box QP active set did not converge")
+
+
+def _solve_spd(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """matrix⁻¹ rhs by LAPACK's Cholesky solver (a third of np.linalg.solve's overhead)."""
+    _, solution, info = dposv(matrix, rhs)
+    if info != 0:
+        raise ValueError("the QP's Hessian must be symmetric positive definite")
+    return solution
