@@ -40,7 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmarks: IK speed, LASA learning quality")
     bench.add_argument("what", choices=["ik", "lasa", "catch", "contact"])
     bench.add_argument("--json", type=Path, help="write the figures to this JSON file")
-    bench.add_argument("--repeats", type=int, default=5, help="ik: passes over the problems")
+    bench.add_argument(
+        "--repeats", type=_positive_int, default=5, help="ik, catch: passes over the problems"
+    )
     bench.add_argument(
         "--order", choices=["1", "2", "both"], default="both", help="lasa: which learner"
     )
@@ -172,7 +174,7 @@ def _bench(args: argparse.Namespace) -> int:
     elif args.what == "catch":
         from benchmarks.catch import run_catch_benchmark
 
-        figures = run_catch_benchmark(n_throws=args.throws)
+        figures = run_catch_benchmark(n_throws=args.throws, repeats=args.repeats)
         print(json.dumps(figures, indent=2))
     elif args.what == "contact":
         from benchmarks.contact import run_contact_benchmark

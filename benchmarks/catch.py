@@ -87,33 +87,44 @@ def _cobyla(args: tuple, kwargs: dict) -> float:
 
 
 def run_catch_benchmark(
-    n_throws: int = 3, seed: int = 0, max_problems: int = 300
+    n_throws: int = 3, seed: int = 0, max_problems: int = 300, repeats: int = 1
 ) -> dict[str, Any]:
-    step_times, problems = _record_problems(n_throws, seed)
-    problems = problems[:max_problems]
+    """Controller step medians over ``repeats`` passes of the same throws (the median of the
+    passes' medians: this machine has slow spells), and the softness step against COBYLA."""
+    if repeats < 1:
+        raise ValueError("repeats must be at least 1")
+    # Only the first pass keeps its softness problems: holding every pass's would slow
+    # the later passes down (memory), and they repeat the first's anyway.
+    passes = [_record_problems(n_throws, seed)]
+    passes += [(_record_problems(n_throws, seed)[0], []) for _ in range(repeats - 1)]
+    problems = passes[0][1][:max_problems]
     exact = []
     for args, kwargs in problems:
         start = time.perf_counter_ns()
         maximise_softness(*args, **kwargs)
         exact.append((time.perf_counter_ns() - start) / 1e3)
     cobyla = [_cobyla(args, kwargs) for args, kwargs in problems]
-    steps = np.array([t for _, t in step_times])
-    per_phase = {
-        f"controller_step_us_median_{phase.value}": float(
-            np.median([t for p, t in step_times if p == phase.value])
-        )
-        for phase in catching.Phase
-        if any(p == phase.value for p, _ in step_times)
-    }
+
+    def median_over_passes(phase: str | None) -> float:
+        return float(
+            np.median([
+                np.median([t for p, t in steps if phase is None or p == phase])
+                for steps, _ in passes
+            ])
+        )  # fmt: skip
+
+    first = passes[0][0]
+    phases = [ph.value for ph in catching.Phase if any(p == ph.value for p, _ in first)]
     return {
-        "controller_step_us_median": float(np.median(steps)),
-        "controller_step_us_p99": float(np.percentile(steps, 99)),
-        **per_phase,
+        "controller_step_us_median": median_over_passes(None),
+        "controller_step_us_p99": float(np.percentile([t for _, t in first], 99)),
+        **{f"controller_step_us_median_{ph}": median_over_passes(ph) for ph in phases},
         "softness_step_us_median": float(np.median(exact)),
         "cobyla_softness_step_us_median": float(np.median(cobyla)),
         "speedup_vs_cobyla": float(np.median(cobyla) / np.median(exact)),
         "softness_problems": len(problems),
-        "controller_steps": int(steps.size),
+        "controller_steps": len(first),
+        "passes": repeats,
     }
 
 
