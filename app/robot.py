@@ -25,6 +25,12 @@ class Pose(NamedTuple):
     rotation: np.ndarray
 
 
+def _consecutive(indices: list[int]) -> slice:
+    if indices != list(range(indices[0], indices[0] + len(indices))):
+        raise ValueError(f"an arm's joints must be consecutive in the model, got {indices}")
+    return slice(indices[0], indices[0] + len(indices))
+
+
 class Arm:
     """Joints, servos and kinematics of one arm (and its hand) selected by ``prefix``."""
 
@@ -33,8 +39,9 @@ class Arm:
         self.data = data
         self.prefix = prefix
         joints = [model.joint(f"{prefix}joint{i + 1}") for i in range(N_JOINTS)]
-        self.qpos_adr = np.array([j.qposadr[0] for j in joints])
-        self.dof_adr = np.array([j.dofadr[0] for j in joints])
+        # An arm's joints are consecutive in qpos and qvel: slices index them without copies.
+        self.qpos_adr = _consecutive([int(j.qposadr[0]) for j in joints])
+        self.dof_adr = _consecutive([int(j.dofadr[0]) for j in joints])
         self.actuator_ids = np.array(
             [model.actuator(f"{prefix}servo{i + 1}").id for i in range(N_JOINTS)]
         )
@@ -47,6 +54,7 @@ class Arm:
         self.tool_site = self._tool_site()
         self.finger_actuators = self._finger_actuators()
         self._jac = np.zeros((6, model.nv))
+        self._jac_dot = np.zeros((6, model.nv))
 
     def _tool_site(self) -> int:
         for name in ("hand/palm", "tool/tool_tip", "flange"):
@@ -99,7 +107,7 @@ class Arm:
     def jacobian_dot(self, site_id: int | None = None) -> np.ndarray:
         """6x7 time derivative of the site Jacobian at the current velocities."""
         site = self.tool_site if site_id is None else site_id
-        jdot = np.zeros((6, self.model.nv))
+        jdot = self._jac_dot
         mujoco.mj_jacDot(
             self.model,
             self.data,
@@ -108,7 +116,7 @@ class Arm:
             self.data.site_xpos[site],
             self.model.site_bodyid[site],
         )
-        return jdot[:, self.dof_adr]
+        return jdot[:, self.dof_adr].copy()
 
     # -- commands --------------------------------------------------------------------------
     def command(self, q_des: np.ndarray, qd_des: np.ndarray) -> None:
