@@ -5,8 +5,9 @@ Each 500 Hz step the tool tip's desired state (x_d, ẋ_d) integrates ẍ = M f 
 with the nominal DS f = -K(x - x^t) - Dẋ towards the target x^t above the board, and the
 QP IK tracks ẋ_d + k_p(x_d - x) while the tool points into the board. The plane the
 controller uses is the board's top face as perceived: offset by a random η in [-η̄, η̄]
-(Proposition 5's uncertainty). Contact (which switches x*, Props. 3 and 4) is what MuJoCo
-reports between the tool and the board. When the arm is pushed more than 5 cm off its
+(Proposition 5's uncertainty) until the first touch, which measures it: from then on the
+plane passes through the point of contact. Contact (which switches x*, Props. 3 and 4) is
+what MuJoCo reports between the tool and the board. When the arm is pushed more than 5 cm off its
 desired state the DS restarts from the measured state (the closed loop of §5.4).
 
 Leaving: the reshaped Γ of Eq. 5.3.10 equals ρ at x^l and exceeds it only by a fraction of
@@ -114,6 +115,7 @@ class ContactController:
 
     def _draw_offset(self) -> None:
         self.eta = float(self.rng.uniform(-1.0, 1.0) * self.params.eta_bar)
+        self.surface_correction = 0.0  # what the first touch taught about the offset
 
     def reset(self) -> None:
         x = self.arm.site_pose().position
@@ -147,13 +149,26 @@ class ContactController:
         """The plane the DS works with: the board as perceived (offset by η), lowered by
         PRESS_DEPTH so that the tool presses lightly while it slides."""
         plane = self.true_plane()
-        return Plane(plane.normal, plane.offset + self.eta - PRESS_DEPTH)
+        offset = plane.offset + self.eta + self.surface_correction
+        return Plane(plane.normal, offset - PRESS_DEPTH)
 
     def task(self) -> ContactTask:
-        return ContactTask(self.world(self.contact_local), self.world(self.leave_local))
+        """x^c and x^l on the board as perceived (shifted with it along the normal)."""
+        plane = self.true_plane()
+        shift = (self.eta + self.surface_correction) * plane.normal
+        return ContactTask(
+            self.world(self.contact_local) + shift, self.world(self.leave_local) + shift
+        )
 
     def modulation_params(self) -> ModulationParams:
         p = self.params
+        if p.modulation.impact == "uncertain" and self.telemetry.first_contact is not None:
+            # Touched: the board is where the tool is, so the known-surface (inelastic) law
+            # of Theorem 6 takes over from Proposition 5's speed regulation, which would
+            # keep sinking the desired point into the board at δ + ν.
+            defaults = ModulationParams()
+            known = dataclasses.replace(p.modulation, impact="inelastic", nu=defaults.nu)
+            p = dataclasses.replace(p, modulation=known)
         if not p.limits_from_robot:
             return p.modulation
         jac = self.arm.jacobian()[:3]
@@ -207,8 +222,9 @@ class ContactController:
                 self.v_d = normal_part + sliding * (MAX_SLIDING_SPEED / speed)
         self.x_d = self.x_d + dt * self.v_d
         # Never plan through the board: the desired point stays on or above it (above the
-        # lowest place it may be, when its location is uncertain).
-        below = plane.distance(self.x_d) + 2.0 * self.params.eta_bar
+        # lowest place it may be, while its location is uncertain).
+        margin = 2.0 * self.params.eta_bar if self.telemetry.first_contact is None else 0.0
+        below = plane.distance(self.x_d) + margin
         if below < 0.0:
             self.x_d = self.x_d - below * plane.normal
             self.v_d = self.v_d - min(0.0, float(plane.normal @ self.v_d)) * plane.normal
@@ -263,6 +279,9 @@ class ContactController:
                 if tel.first_contact is None:
                     tel.first_contact = x.copy()
                     tel.pre_contact_normal_speed = self.approach_speed
+                    if self.params.eta_bar > 0:  # the touch measures where the board is
+                        perceived = self.perceived_plane()
+                        self.surface_correction += perceived.distance(x) - PRESS_DEPTH
         if not touching and self.was_in_contact:
             self.free_since, self.peak_height, self.left_at = t, height, x.copy()
         if touching:
