@@ -345,7 +345,6 @@ def fit_second_order(
     inv_v = np.linalg.inv(np.linalg.eig(start_companion)[1].real)
     lyap0 = inv_v.T @ inv_v
     lyap0 *= n / np.trace(lyap0)
-    sector = None if min_damping is None else np.arccos(min_damping)
     weight = [0.0]  # the barrier weight μ of the current interior-point stage
 
     def fun(p: np.ndarray) -> tuple[float, np.ndarray]:
@@ -365,21 +364,14 @@ def fit_second_order(
             m_inv = scipy.linalg.cho_solve((chol, True), eye)
             grad_rows[i] += 2.0 * mu * (lyap @ m_inv)[d:, :]
             grad_p += mu * (a @ m_inv + m_inv @ a.T + 2.0 * rate * m_inv)
-            if sector is None:
+            if min_damping is None:
                 continue
-            g = -damping_lmi(a, lyap, min_damping) - _EPS * np.eye(2 * n)
-            try:
-                chol = np.linalg.cholesky(g)
-            except np.linalg.LinAlgError:
+            sector = damping_barrier(a, lyap, min_damping)
+            if sector is None:
                 return np.inf, np.zeros_like(p)
-            barrier -= 2.0 * mu * float(np.log(np.diagonal(chol)).sum())
-            w = scipy.linalg.cho_solve((chol, True), np.eye(2 * n))
-            # -μ log det G: gradients 2μ P Ŵᵀ (rows of Ā) and μ (ĀŴ + ŴᵀĀᵀ) (P), where
-            # Ŵ = Σ_ij M_ij W_ij for the sector's 2x2 pattern M = [[s, c], [-c, s]].
-            s_phi, c_phi = np.sin(sector), np.cos(sector)
-            w_hat = s_phi * (w[:n, :n] + w[n:, n:]) + c_phi * (w[:n, n:] - w[n:, :n])
-            grad_rows[i] += 2.0 * mu * (lyap @ w_hat.T)[d:, :]
-            grad_p += mu * (a @ w_hat + w_hat.T @ a.T)
+            barrier += mu * sector[0]
+            grad_rows[i] += mu * sector[1][d:, :]
+            grad_p += mu * sector[2]
         grad_l = (grad_p + grad_p.T) @ low
         return cost + barrier, np.concatenate([grad_l[il], grad_rows.ravel()])
 
@@ -407,6 +399,28 @@ def fit_second_order(
         A1=rows[:, :, :d] / tau**2,
         A2=rows[:, :, d:] / tau,
     )
+
+
+def damping_barrier(
+    companion: np.ndarray, lyapunov: np.ndarray, min_damping: float
+) -> tuple[float, np.ndarray, np.ndarray] | None:
+    """-log det G with G = -damping_lmi(Ā, P) - εI, and its gradients in Ā and in P (as
+    independent entries); None outside the feasible set (G not positive definite).
+
+    With W = G⁻¹ and Ŵ = Σ_ij M_ij W_ij for the sector's 2x2 pattern M = [[s, c], [-c, s]]
+    (s = sin φ, c = cos φ), the gradients are 2PŴᵀ and ĀŴ + ŴᵀĀᵀ.
+    """
+    n = companion.shape[0]
+    g = -damping_lmi(companion, lyapunov, min_damping) - _EPS * np.eye(2 * n)
+    try:
+        chol = np.linalg.cholesky(g)
+    except np.linalg.LinAlgError:
+        return None
+    w = scipy.linalg.cho_solve((chol, True), np.eye(2 * n))
+    phi = np.arccos(min_damping)
+    w_hat = np.sin(phi) * (w[:n, :n] + w[n:, n:]) + np.cos(phi) * (w[:n, n:] - w[n:, :n])
+    value = -2.0 * float(np.log(np.diagonal(chol)).sum())
+    return value, 2.0 * lyapunov @ w_hat.T, companion @ w_hat + w_hat.T @ companion.T
 
 
 def _critically_damped_rate(z: np.ndarray, acc: np.ndarray) -> float:

@@ -7,7 +7,12 @@ import pytest
 
 from benchmarks.lasa import load_shape
 from controllers import lpv
-from controllers.lpv_learning import direction_error, fit_first_order, fit_second_order
+from controllers.lpv_learning import (
+    damping_barrier,
+    direction_error,
+    fit_first_order,
+    fit_second_order,
+)
 
 
 def _lasa(name: str, step: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -104,6 +109,29 @@ def test_damping_lmi_tells_damped_from_underdamped_modes() -> None:
             assert not lpv.min_damping_certified(a[None], candidate, min(zeta + 0.05, 0.99))
     with pytest.raises(ValueError, match="damping ratio"):
         lpv.damping_lmi(mode(0.5), np.eye(2), 1.0)
+
+
+def test_damping_barrier_gradients_match_finite_differences(rng) -> None:
+    # A feasible point: a well-damped mode, P from its eigenvectors, both perturbed a little.
+    a = np.block([[np.zeros((2, 2)), np.eye(2)], [-9.0 * np.eye(2), -7.0 * np.eye(2)]])
+    inv_v = np.linalg.inv(np.linalg.eig(a)[1].real)
+    p = inv_v.T @ inv_v
+    a[2:] += 0.05 * rng.normal(size=(2, 4))
+    p += 0.01 * (lambda m: m + m.T)(rng.normal(size=(4, 4)))
+    _, grad_a, grad_p = damping_barrier(a, p, 0.8)
+    h = 1e-6
+    for i, j in [(2, 0), (3, 1), (2, 3), (3, 2)]:  # rows of Ā that the learner moves
+        step = np.zeros_like(a)
+        step[i, j] = h
+        numeric = damping_barrier(a + step, p, 0.8)[0] - damping_barrier(a - step, p, 0.8)[0]
+        assert numeric / (2 * h) == pytest.approx(grad_a[i, j], rel=1e-5, abs=1e-6)
+    for i, j in [(0, 0), (0, 2), (1, 3), (3, 3)]:  # symmetric perturbations of P
+        step = np.zeros_like(p)
+        step[i, j] = step[j, i] = h
+        numeric = damping_barrier(a, p + step, 0.8)[0] - damping_barrier(a, p - step, 0.8)[0]
+        expected = grad_p[i, j] + (grad_p[j, i] if i != j else 0.0)
+        assert numeric / (2 * h) == pytest.approx(expected, rel=1e-5, abs=1e-6)
+    assert damping_barrier(np.array([[0.0, 1.0], [-9.0, -0.6]]), np.eye(2), 0.8) is None
 
 
 def test_second_order_learner_keeps_a_damping_floor(rng) -> None:
