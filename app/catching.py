@@ -304,5 +304,4 @@ class CatchingController:
 
 def _norm(v: np.ndarray) -> float:
     """|v| of a 3-vector in scalar arithmetic (np.linalg.norm costs more at 500 Hz)."""
-    x, y, z = v.tolist()
-    return math.sqrt(x * x + y * y + z * z)
+    return math.hypot(*v.tolist())

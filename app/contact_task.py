@@ -23,6 +23,7 @@ is meant to leave (`stable_contact`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import mujoco
 import numpy as np
@@ -162,21 +163,17 @@ class ContactController:
 
     def modulation_params(self) -> ModulationParams:
         p = self.params
-        if p.modulation.impact == "uncertain" and self.telemetry.first_contact is not None:
-            # Touched: the board is where the tool is, so the known-surface (inelastic) law
-            # of Theorem 6 takes over from Proposition 5's speed regulation, which would
-            # keep sinking the desired point into the board at δ + ν.
-            defaults = ModulationParams()
-            known = dataclasses.replace(p.modulation, impact="inelastic", nu=defaults.nu)
-            p = dataclasses.replace(p, modulation=known)
+        modulation = p.modulation
+        if modulation.impact == "uncertain" and self.telemetry.first_contact is not None:
+            modulation = _known_surface_law(modulation)
         if not p.limits_from_robot:
-            return p.modulation
+            return modulation
         jac = self.arm.jacobian()[:3]
         normal = self.true_plane().normal
         v_max = np.abs(jac) @ self.arm.qd_max
         a_max = np.abs(jac) @ np.full(7, 10.0)
         rho, omega = rho_omega_from_limits(normal, np.abs(normal) * v_max, np.abs(normal) * a_max)
-        return dataclasses.replace(p.modulation, rho=min(rho, 0.4), omega=omega)
+        return dataclasses.replace(modulation, rho=min(rho, 0.4), omega=omega)
 
     def contact_force(self) -> tuple[bool, float]:
         touching, force = False, 0.0
@@ -298,6 +295,14 @@ class ContactController:
             # The fastest approach over the last few steps (the step of contact is braked).
             self.approach_speed = min(float(normal @ v), 0.9 * self.approach_speed + 0.0)
         self.was_in_contact = touching
+
+
+@functools.lru_cache(maxsize=8)
+def _known_surface_law(modulation: ModulationParams) -> ModulationParams:
+    """After the first touch the board is where the tool is, so the known-surface
+    (inelastic) law of Theorem 6 takes over from Proposition 5's speed regulation, which
+    would keep sinking the desired point into the board at δ + ν."""
+    return dataclasses.replace(modulation, impact="inelastic", nu=ModulationParams.nu)
 
 
 def stable_contact(telemetry: ContactTelemetry) -> bool:

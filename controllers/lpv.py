@@ -109,10 +109,9 @@ class GMMScheduling:
     def weights(self, z: np.ndarray) -> np.ndarray:
         """θ(z): shape (K,) for one state, (N, K) for a batch; rows sum to one."""
         if isinstance(z, np.ndarray) and z.shape == (self.dim,):  # one state: the 500 Hz path
-            log_p = self.log_weighted_densities(z[None])[0]
-            theta = np.exp(log_p - log_p.max())
-            return theta / theta.sum()
-        batch, single = _as_batch(z, self.dim, "z")
+            batch, single = z[None], True
+        else:
+            batch, single = _as_batch(z, self.dim, "z")
         if self.n_components == 1:
             theta = np.ones((batch.shape[0], 1))
         else:

@@ -64,7 +64,7 @@ def rotation_error(R: np.ndarray, R_target: np.ndarray) -> np.ndarray:
     if cos < -0.99:
         return Rotation.from_matrix(np.array(E)).as_rotvec()
     sx, sy, sz = 0.5 * (E[2][1] - E[1][2]), 0.5 * (E[0][2] - E[2][0]), 0.5 * (E[1][0] - E[0][1])
-    sin = math.sqrt(sx * sx + sy * sy + sz * sz)
+    sin = math.hypot(sx, sy, sz)
     scale = math.atan2(sin, cos) / sin if sin > 1e-12 else 1.0
     return np.array([sx * scale, sy * scale, sz * scale])
 

@@ -97,8 +97,7 @@ class BallisticPredictor:
         self._moments += (1.0, tau, tau * tau)
         self._sums[0] += y
         self._sums[1] += tau * y
-        dx, dy, dz = (position - p_first).tolist()
-        if math.sqrt(dx * dx + dy * dy + dz * dz) < self.params.start_distance:
+        if math.hypot(*(position - p_first).tolist()) < self.params.start_distance:
             return False
         n, s1, s2 = self._moments
         det = n * s2 - s1 * s1

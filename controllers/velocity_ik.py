@@ -129,7 +129,7 @@ class QPObjective(NamedTuple):
     """θ̇⁻ of Eq. 4.5.3."""
     upper: np.ndarray
     """θ̇⁺ of Eq. 4.5.3."""
-    tasks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+    tasks: list[tuple[slice, np.ndarray, np.ndarray, np.ndarray]]
     """Per arm: (its slice of the joint vector, J, ξ̇^R, task weights S)."""
 
 
@@ -197,11 +197,12 @@ class VelocityIK:
         self.box_only = solver == "auto" and not self.n_in
         n = self.n_q + self.n_in
         self._previous: np.ndarray | None = None  # the box-only path's warm start
-        self._qp = proxsuite.proxqp.dense.QP(n, 0, self.n_in, True)
-        self._qp.settings.eps_abs = eps_abs
-        self._qp.settings.eps_rel = 0.0
-        self._qp.settings.verbose = False
         self._initialised = False
+        if not self.box_only:  # proxsuite's solver is built only where it is used
+            self._qp = proxsuite.proxqp.dense.QP(n, 0, self.n_in, True)
+            self._qp.settings.eps_abs = eps_abs
+            self._qp.settings.eps_rel = 0.0
+            self._qp.settings.verbose = False
         ends = np.cumsum([lim.n for lim in self.arm_limits])
         self._blocks = [
             slice(int(e - lim.n), int(e)) for e, lim in zip(ends, self.arm_limits, strict=True)
