@@ -1,12 +1,19 @@
-"""Kinematic assessments of two-arm reaching (thesis §4.6.1.4, Table 4.2, Figs 4.12, 4.20).
+"""Assessments of two-arm reaching (thesis §4.6.1.4, Table 4.2, Figs 4.12, 4.20).
 
-Every trial runs the whole coordination step (`app.dual_coordination`) on the 240 Hz marker
-stream of a moving object, with the arms' real motion taken equal to their desired motion:
-the assumption of the thesis' own Fig. 4.12 study ("the desired and the real end-effectors'
-states are assumed equal"). These are therefore the figures of the motion generator alone;
-the physics, the centralized IK and its self-collision row (helpers A/B, issue 12) come in
-when the lead's `assess dual` drives the arms through them, which then also measures
-arm-arm penetrations (here: none can be measured, reported as null).
+Two models of the arms, the same trials (objects, motions, marker streams, parameters):
+
+- ``physics`` (the default): `app.dual_physics` runs the `dual` scene itself — MuJoCo,
+  the centralized IK with the self-collision row, the joint servos, the hands closing —
+  and counts arm-arm penetrations and contacts in every run;
+- ``kinematic``: the whole coordination step (`app.dual_coordination`) with the arms' real
+  motion taken equal to their desired motion, the assumption of the thesis' own Fig. 4.12
+  study ("the desired and the real end-effectors' states are assumed equal"): the figures
+  of the motion generator alone (no penetrations can be measured: null).
+
+The motions are drawn for each model's bases: the kinematic one uses the mirrored thesis
+set-ups (`app.dual_objects.SETUPS`), the physics one the scene's layouts
+(`app.tasks.dual.layout_bases`). Both score the palm sites against the hands' goals
+(`app.dual_objects.hand_goals`: the reaching points moved out by the palm's standoff).
 
 Scenarios and metrics:
 - box (§4.6.1.2): carried in at 0.25 / 1.25 / 3.75 m/s; success when both hands are within
@@ -30,6 +37,7 @@ import dataclasses
 import functools
 import itertools
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -47,21 +55,29 @@ from app.dual_objects import (
     Flight,
     MarkerCapture,
     MarkerCaptureParams,
+    MarkerMeasurement,
     Motion,
     Walk,
     ball_throw,
     box_walk,
     fig_4_20_box,
+    hand_goals,
     handover,
     rod_throw,
 )
 from app.perception import MotionCaptureParams
 from app.scene_builder import PEDESTAL_HEIGHT, ArmPlacement
 from app.statistics import wilson_interval
+from app.trial_runner import run_trials
 from controllers.joint_workspace import place_workspaces
 from controllers.virtual_object import ArmMotion, VirtualObjectParams
 
 SCENARIOS = ("box", "rod", "handover", "ball", "fig_4_20")
+MODELS = ("physics", "kinematic")
+ARMS = {
+    "physics": "physics: MuJoCo, centralized IK with the self-collision row, joint servos",
+    "kinematic": "kinematic: real end-effector motion = desired motion (no physics, no IK)",
+}
 THESIS = {
     "box": {"success_rate": 0.85, "tolerance_m": 0.02},
     "rod": {"success_rate": 0.375, "tolerance_m": 0.02, "markers_lost": 0.55},
@@ -104,8 +120,14 @@ def _capture(noise: float, share: float) -> MarkerCaptureParams:
     return MarkerCaptureParams(MotionCaptureParams(noise_m=noise), unmeasured_share=share)
 
 
-def trial_specs(scenario: str, rng: np.random.Generator, trials: int) -> list[TrialSpec]:
-    """The trials of one scenario (``trials`` per cell: box speed, car part, share, ...)."""
+def trial_specs(
+    scenario: str,
+    rng: np.random.Generator,
+    trials: int,
+    bases: Callable[[str], np.ndarray] = _bases,
+) -> list[TrialSpec]:
+    """The trials of one scenario (``trials`` per cell: box speed, car part, share, ...),
+    their motions drawn for ``bases(setup)``."""
     carried = DualParams(motion="carried")
     # §4.6.1 (box, rod, Fig. 4.12's ball): "the synchronization parameters in (4.4.1) are
     # manually set to one"; §4.6.2 (handover, Fig. 4.20) runs the dual behaviour (4.4.7).
@@ -113,7 +135,7 @@ def trial_specs(scenario: str, rng: np.random.Generator, trials: int) -> list[Tr
     specs: list[TrialSpec] = []
     if scenario == "box":
         for speed, _ in itertools.product(BOX_SPEEDS, range(trials)):
-            walk = box_walk(rng, _bases("box"), speed)
+            walk = box_walk(rng, bases("box"), speed)
             specs.append(
                 TrialSpec(
                     "box",
@@ -132,13 +154,13 @@ def trial_specs(scenario: str, rng: np.random.Generator, trials: int) -> list[Tr
             synchronous, motion="thrown", virtual_object=VirtualObjectParams(gamma0=0.5)
         )
         for _ in range(trials):
-            flight = rod_throw(rng, _bases("rod"))
+            flight = rod_throw(rng, bases("rod"))
             specs.append(
                 TrialSpec("rod", "rod", "rod", flight, rod, _capture(0.002, 0.55), 0.02, 1.0, {})
             )
     elif scenario == "handover":
         for part, _ in itertools.product(TABLE_4_2, range(trials)):
-            walk = handover(rng, part, _bases(part))
+            walk = handover(rng, part, bases(part))
             specs.append(
                 TrialSpec(
                     "handover",
@@ -154,7 +176,7 @@ def trial_specs(scenario: str, rng: np.random.Generator, trials: int) -> list[Tr
             )
     elif scenario == "ball":
         for speed_class, share, _ in itertools.product(BALL_SPEEDS, FIG_4_12_SHARES, range(trials)):
-            flight = ball_throw(rng, _bases("ball"), speed_class)
+            flight = ball_throw(rng, bases("ball"), speed_class)
             seconds = 6.0 / np.linalg.norm(flight.velocity)
             specs.append(
                 TrialSpec(
@@ -172,7 +194,7 @@ def trial_specs(scenario: str, rng: np.random.Generator, trials: int) -> list[Tr
     elif scenario == "fig_4_20":
         cells = itertools.product(FIG_4_20_SPEEDS, FIG_4_20_NOISE, FIG_4_20_SHARES, range(trials))
         for speed, noise, share, _ in cells:
-            flight = fig_4_20_box(rng, _bases("fig_4_20"), speed)
+            flight = fig_4_20_box(rng, bases("fig_4_20"), speed)
             seconds = 4.5 / speed + 4.0
             specs.append(
                 TrialSpec(
@@ -219,8 +241,12 @@ def run_trial(spec: TrialSpec, seed: int) -> dict[str, Any]:
     for k in range(round(spec.max_time / DT)):
         t = k * DT
         pose = spec.motion.pose(t)
-        points = obj.points(pose.position, pose.rotation)
-        commands = coordinator.step(t, DT, arms, capture.observe(t, points))
+        points = obj.hand_points(pose.position, pose.rotation)
+        measurement = capture.observe(t, obj.points(pose.position, pose.rotation))
+        if measurement is not None:
+            goals = hand_goals(obj, measurement.markers).points
+            measurement = MarkerMeasurement(measurement.time, goals)
+        commands = coordinator.step(t, DT, arms, measurement)
         arms = [ArmMotion(c.position, c.velocity, c.acceleration) for c in commands]
         tel = coordinator.telemetry
         assignment = list(tel.intercept.assignment) if tel.intercept is not None else [0, 1]
@@ -280,9 +306,15 @@ def _success_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "duration_s_mean": float(np.mean(durations)) if durations else None,
         "duration_s_std": float(np.std(durations)) if durations else None,
         "interception_error_m_mean": float(np.mean([r["interception_error_m"] for r in rows])),
-        "penetrations": None,
+        "penetrations": _penetrations(rows),
         "failure_causes": causes,
     }
+
+
+def _penetrations(rows: list[dict[str, Any]]) -> int | None:
+    """Arm-arm penetrations summed over the runs (None when the model cannot see them)."""
+    counts = [r["penetrations"] for r in rows]
+    return None if any(c is None for c in counts) else int(sum(counts))
 
 
 def _error_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -291,6 +323,7 @@ def _error_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "trials": len(rows),
         "interception_error_m_mean": float(np.mean(errors)),
         "interception_error_m_std": float(np.std(errors)),
+        "penetrations": _penetrations(rows),
     }
 
 
@@ -320,22 +353,29 @@ def assess(
     png_path: Path | None = None,
     speed_factor: float = 1.0,
     vo_gain: float | None = None,
+    model: str = "physics",
+    workers: int = 1,
 ) -> dict[str, Any]:
     """Run a scenario; the JSON holds the summary, the cells, every trial and the thesis'.
     ``speed_factor`` runs the learned arm DS κ times faster (1: as learned); ``vo_gain``
-    replaces A^V's g (default `VirtualObjectParams.gain`)."""
+    replaces A^V's g (default `VirtualObjectParams.gain`); ``model`` is physics or
+    kinematic (module docstring)."""
     if trials < 1:
         raise ValueError(f"need at least one trial per cell, got {trials}")
+    if model not in MODELS:
+        raise ValueError(f"unknown arm model {model!r}; choose from {MODELS}")
     rng = np.random.default_rng(seed)
     specs = []
-    for spec in trial_specs(scenario, rng, trials):
+    bases = _bases if model == "kinematic" else _physics_bases
+    for spec in trial_specs(scenario, rng, trials, bases):
         vo = spec.params.virtual_object
         if vo_gain is not None:
             vo = dataclasses.replace(vo, gain=vo_gain)
         params = dataclasses.replace(spec.params, speed_factor=speed_factor, virtual_object=vo)
         specs.append(dataclasses.replace(spec, params=params))
     gain = specs[0].params.virtual_object.gain
-    rows = [run_trial(spec, seed * 100_000 + i) for i, spec in enumerate(specs)]
+    jobs = [(model, spec, seed * 100_000 + i) for i, spec in enumerate(specs)]
+    rows = run_trials(_run, jobs, workers, f"assess dual {scenario} ({model})")
     scored = scenario in ("box", "rod", "handover")
     summary = (_success_summary if scored else _error_summary)(rows)
     cells = _cells(rows, CELL_KEYS[scenario], _success_summary if scored else _error_summary)
@@ -343,12 +383,14 @@ def assess(
         "scenario": scenario,
         "command": (
             f"compliant-ds assess dual --scenario {scenario} --trials {trials} --seed {seed}"
+            f" --model {model}"
             + ("" if speed_factor == 1.0 else f" (speed factor {speed_factor})")
             + ("" if vo_gain is None else f" (A^V gain {vo_gain})")
         ),
         "speed_factor": speed_factor,
         "virtual_object_gain": gain,
-        "arms": "kinematic: real end-effector motion = desired motion (no physics, no IK)",
+        "model": model,
+        "arms": ARMS[model],
         "summary": summary,
         "cells": cells,
         "thesis": THESIS[scenario],
@@ -360,6 +402,22 @@ def assess(
     if png_path is not None and not scored:
         plot_errors(cells, scenario, png_path)
     return result
+
+
+def _physics_bases(setup: str) -> np.ndarray:
+    from app.tasks.dual import layout_bases
+
+    return layout_bases(setup)
+
+
+def _run(job: tuple[str, TrialSpec, int]) -> dict[str, Any]:
+    """One job of `assess` (module level, so a worker process can run it)."""
+    model, spec, seed = job
+    if model == "kinematic":
+        return run_trial(spec, seed)
+    from app.dual_physics import run_physics_trial
+
+    return run_physics_trial(spec, seed)
 
 
 def plot_errors(cells: list[dict[str, Any]], scenario: str, path: Path) -> None:

@@ -9,13 +9,24 @@ Objects (every one a mocap body, moved along its path by the scene, with one mar
 reaching point; the thesis tracked the feasible reaching points with OptiTrack at 240 Hz):
 
 - box 60 × 60 × 40 cm (§4.6.1), reaching points in the middle of its two side faces (the
-  "two points on the edges of the box");
+  "two points on the edges of the box"), the palms pressed on those faces from outside;
 - rod 150 cm long, 1 cm thick (§4.6.1.3), reaching points 55 cm either side of its middle
-  (ours: one hand in front of each base, 1.26 m apart);
+  (ours: one hand in front of each base, 1.26 m apart), the palms facing the incoming rod;
 - bumper 2.2 kg, front panel 2.9 kg, fender 2.4 kg (Table 4.2) as boxes of our sizes (the
-  thesis shows them only in Fig. 4.15), reaching points near their two ends;
+  thesis shows them only in Fig. 4.15), reaching points near their two ends on the face
+  turned to the arms (ours: the operator holds the part out, the palms meet its near face);
 - ball Ø 1.2 m (Fig. 4.12), reaching points on its two sides facing the arms; it does not
   collide (that study assumed the end-effectors perfectly tracked).
+
+Hands and reaching points. A marker sits on the object's surface; the hand's point (the
+palm site, `app.robot_models.PALM_SITE_HEIGHT` above the palm) cannot go there without
+the palm passing into the object. Each reaching point therefore has an approach direction
+(the outward normal n of the surface it lies on: "the reaching orientation for each robot
+is specified [...] with respect to the orientation of the hands", §4.6.2.2) and the hand's
+goal is the marker moved out along n by the object's ``standoff`` (the site's height above
+a palm lying flat on the surface), with the palm normal along -n (`hand_goals`). The
+object's frame comes from the measured markers (their line is the object's y axis for every
+object here; the vertical completes it), so no more is measured than the markers.
 
 Motions: a person carrying an object walks a straight path at a given speed with the sway
 of human gait (lateral at the stride frequency, vertical at the step frequency, and a slow
@@ -40,10 +51,15 @@ import mujoco
 import numpy as np
 
 from app.perception import MotionCapture, MotionCaptureParams
+from app.robot_models import PALM_SITE_HEIGHT
 from app.thrown_objects import ballistic_throw
 from controllers.trajectory_prediction import GRAVITY
 
 MIRROR_X = np.array([-1.0, 1.0, 1.0])
+PALM_STANDOFF = PALM_SITE_HEIGHT
+"""m: a palm lying flat on a surface holds its site this far out (`app.robot_models`)."""
+_SIDE_OUT = ((0.0, -1.0, 0.0), (0.0, 1.0, 0.0))  # the two side faces' outward normals
+_NEAR_OUT = (-1.0, 0.0, 0.0)  # the face turned to the arms (objects come from +x)
 
 
 def thesis_to_project(vector: Sequence[float]) -> np.ndarray:
@@ -59,6 +75,8 @@ class DualObject:
     size: tuple[float, ...]  # MuJoCo half-sizes (m)
     mass: float  # kg
     reaching_points: tuple[tuple[float, float, float], ...]  # local (m), one per arm
+    approach: tuple[tuple[float, float, float], ...]  # local outward unit normal at each point
+    standoff: float  # m from a reaching point out to the palm site when the palm touches
     rgba: tuple[float, float, float, float]
     collides: bool = True
 
@@ -70,25 +88,37 @@ class DualObject:
         """World reaching points (markers) at a pose: (N, 3)."""
         return np.asarray(position) + np.asarray(self.reaching_points) @ np.asarray(rotation).T
 
+    def hand_points(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """World goals of the palm sites at a pose (the true ones, for scoring): (N, 3)."""
+        normals = np.asarray(self.approach) @ np.asarray(rotation).T
+        return self.points(position, rotation) + self.standoff * normals
+
 
 OBJECTS: dict[str, DualObject] = {
     o.name: o
     for o in (
         # mass (ours): a cardboard box with some content; the thesis gives none.
         DualObject("box", "box 60 × 60 × 40 cm", "box", (0.3, 0.3, 0.2), 2.0,
-                   ((0.0, -0.3, 0.0), (0.0, 0.3, 0.0)), (0.75, 0.6, 0.4, 1.0)),
-        # mass (ours): a 1.5 m aluminium tube of 1 cm, about 0.15 kg.
+                   ((0.0, -0.3, 0.0), (0.0, 0.3, 0.0)), (_SIDE_OUT[0], _SIDE_OUT[1]),
+                   PALM_STANDOFF, (0.75, 0.6, 0.4, 1.0)),
+        # mass (ours): a 1.5 m aluminium tube of 1 cm, about 0.15 kg. The palm site on the
+        # rod's axis leaves the palm 2.5 cm from its surface, inside the closing fingers.
         DualObject("rod", "rod 150 × 1 cm", "cylinder", (0.005, 0.75), 0.15,
-                   ((0.0, -0.55, 0.0), (0.0, 0.55, 0.0)), (0.85, 0.2, 0.2, 1.0)),
+                   ((0.0, -0.55, 0.0), (0.0, 0.55, 0.0)), (_NEAR_OUT, _NEAR_OUT), 0.0,
+                   (0.85, 0.2, 0.2, 1.0)),
         DualObject("bumper", "bumper (2.2 kg, plastic)", "box", (0.12, 0.7, 0.15), 2.2,
-                   ((0.0, -0.45, 0.0), (0.0, 0.45, 0.0)), (0.2, 0.2, 0.22, 1.0)),
+                   ((-0.12, -0.45, 0.0), (-0.12, 0.45, 0.0)), (_NEAR_OUT, _NEAR_OUT),
+                   PALM_STANDOFF, (0.2, 0.2, 0.22, 1.0)),
         DualObject("front_panel", "front panel (2.9 kg, metal)", "box", (0.03, 0.55, 0.3), 2.9,
-                   ((0.0, -0.45, 0.0), (0.0, 0.45, 0.0)), (0.7, 0.72, 0.75, 1.0)),
+                   ((-0.03, -0.45, 0.0), (-0.03, 0.45, 0.0)), (_NEAR_OUT, _NEAR_OUT),
+                   PALM_STANDOFF, (0.7, 0.72, 0.75, 1.0)),
         DualObject("fender", "fender (2.4 kg, metal)", "box", (0.1, 0.5, 0.25), 2.4,
-                   ((0.0, -0.4, 0.0), (0.0, 0.4, 0.0)), (0.55, 0.6, 0.68, 1.0)),
+                   ((-0.1, -0.4, 0.0), (-0.1, 0.4, 0.0)), (_NEAR_OUT, _NEAR_OUT),
+                   PALM_STANDOFF, (0.55, 0.6, 0.68, 1.0)),
         # mass (ours): a light inflatable ball; it never touches anything.
         DualObject("ball", "ball Ø 1.2 m", "sphere", (0.6,), 0.5,
-                   ((0.0, -0.6, 0.0), (0.0, 0.6, 0.0)), (0.3, 0.55, 0.9, 0.35), False),
+                   ((0.0, -0.6, 0.0), (0.0, 0.6, 0.0)), (_SIDE_OUT[0], _SIDE_OUT[1]), 0.0,
+                   (0.3, 0.55, 0.9, 0.35), False),
     )
 }  # fmt: skip
 
@@ -149,6 +179,31 @@ def place_object(
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.asarray(rotation, dtype=float).ravel())
     data.mocap_quat[mocap] = quat
+
+
+class HandGoals(NamedTuple):
+    """Where the palm sites go and which way the palms face (world; one row per point)."""
+
+    points: np.ndarray  # (N, 3)
+    palm_normals: np.ndarray  # (N, 3) unit: the palm normal, into the object
+
+
+def marker_frame(markers: np.ndarray) -> np.ndarray:
+    """The object's rotation estimated from its two markers: y along the marker line, z the
+    vertical made orthogonal to it, x = y × z (the objects here turn about z only)."""
+    markers = np.asarray(markers, dtype=float)
+    y = markers[-1] - markers[0]
+    y /= max(float(np.linalg.norm(y)), 1e-12)
+    z = np.array([0.0, 0.0, 1.0]) - y[2] * y
+    z /= max(float(np.linalg.norm(z)), 1e-12)
+    return np.column_stack([np.cross(y, z), y, z])
+
+
+def hand_goals(obj: DualObject, markers: np.ndarray) -> HandGoals:
+    """The hands' goals from measured markers: each marker moved out along its approach
+    normal by the standoff, the palm facing back along it (see the module docstring)."""
+    normals = np.asarray(obj.approach) @ marker_frame(markers).T
+    return HandGoals(np.asarray(markers, dtype=float) + obj.standoff * normals, -normals)
 
 
 # -- set-ups ---------------------------------------------------------------------------------

@@ -9,15 +9,35 @@ path). Its markers are seen by 240 Hz motion capture with noise, dropout and occ
 the velocity comes from that stream, never from the gizmo.
 
 Each 500 Hz step: both arms' measured end-effector motion and the latest marker
-measurement go to `app.dual_coordination.DualCoordinator` (joint workspace, prediction, τ,
-γ, the virtual object coupled to the measured arms, both dual-behaviour DS), which returns
-each hand's desired motion; the hands track it (ξ̇^R = ξ̇_d + k_p(ξ_d − ξ)) through one
-centralized QP with the self-collision row (`app.dual_arm_ik`). A hand closes once it is
-within GRASP_DISTANCE of its reaching point (§4.6: the fingers close when the hands reach
-the object) and opens again when the object leaves.
+measurement, turned into the hands' goals (`app.dual_objects.hand_goals`: each marker moved
+out along its surface normal by the palm's standoff), go to
+`app.dual_coordination.DualCoordinator` (joint workspace, prediction, τ, γ, the virtual
+object coupled to the measured arms, both dual-behaviour DS), which returns each hand's
+desired motion; the hands track it (ξ̇^R = ξ̇_d + k_p(ξ_d − ξ)) through one centralized
+QP with the self-collision row (`app.dual_arm_ik`), position and orientation: each palm
+turns from its own (home) direction towards the normal of its reaching point as τ_i grows
+(§4.6.2.2: "the reaching orientation for each robot is specified [...] with respect to the
+orientation of the hands"), so it meets the surface flat instead of edge- or finger-first.
 
-Deviations: both arms carry the same four-digit hand (the thesis used an Allegro hand and
-a two-finger gripper); the hands' orientation is left to the IK (position tasks only).
+Grasp (§4.6.1.2, §4.6.2.2): a hand closes once it is within ``grasp_distance`` of its goal
+(2 cm for the box and rod, 1 cm for the handover). Once both hands are closed the robots
+stop ("the robots are stopped if the object is not moving or the fingers are closed",
+Fig. 4.10): the arms hold their posture, the hands stay closed, and the operator lets go
+of the object, which stays where it was grasped (ours: a mocap body, so its weight in the
+hands is not simulated). Moving, walking in, throwing or handing over again releases it.
+
+Why the orientation matters (measured): with position-only tasks the hands kept their home
+orientation (palm down, fingers forward), met the box's side faces with the palm's edge and
+the finger row, and stopped 15-20 cm short of the reaching points; the measured-state
+coupling (Eq. 4.4.9) then dragged the virtual object with them.
+
+Set-ups: the bases stand as in the experiment chosen (`app.dual_objects.SETUPS`); the
+learned self-collision boundary was trained for Chapter 4's first layout only, so every
+other layout (rod, Table 4.2) uses the exact-distance row (source B, `app.collision_rows`).
+
+Deviations: both arms carry the same four-digit Allegro-like hand (the thesis' second
+set-up used an Allegro hand and a two-finger Robotiq gripper); its fingers close to a fixed
+posture rather than the Allegro's grasp.
 """
 
 from __future__ import annotations
@@ -34,13 +54,16 @@ from app.dual_arm_ik import DualArmIK, DualArmIKParams, IKSolver
 from app.dual_coordination import DualCoordinator, DualParams, measured_motion
 from app.dual_objects import (
     OBJECTS,
+    SETUPS,
     MarkerCapture,
     MarkerCaptureParams,
+    MarkerMeasurement,
     Motion,
     Pose,
     add_dual_objects,
     box_walk,
     front_point,
+    hand_goals,
     handover,
     parking_position,
     place_object,
@@ -48,21 +71,55 @@ from app.dual_objects import (
 )
 from app.parameters import finite_vector
 from app.sca_learning import BOUNDARY_MISSING, default_collision_source, shipped_boundary
-from app.scene_builder import ArmPlacement, two_arms
+from app.scene_builder import DEFAULT_TWO_ARM_OFFSET, PEDESTAL_HEIGHT, ArmPlacement, two_arms
 from app.simulation import Simulation
 from app.tasks.base import CameraPreset, Task
 from controllers.joint_workspace import place_workspaces
 
 GRASP_DISTANCE = 0.02
 """m: a hand closes within this distance of its reaching point (§4.6.1: success within 2 cm)."""
+HANDOVER_GRASP_DISTANCE = 0.01
+"""m: the handover's trigger and success tolerance (§4.6.2.2)."""
 TRACKING_GAIN = 30.0
 """k_p (1/s) of the hands' tracking of their desired state (ours: as the contact task's)."""
+ORIENTATION_GAIN = 10.0
+"""k_R (1/s) turning a palm normal towards its goal (ours: a 0.1 s time constant, a third
+of the position's, so the hand turns while it travels and the position leads)."""
 WALK_SPEEDS = (0.25, 1.25, 3.75)
 """m/s: the carrying speeds of §4.6.2.2 (Fig. 4.20)."""
 HANDOVER_PARTS = ("bumper", "front_panel", "fender")
 REST_DISTANCE = 2.5
 """m in front of the arms' meeting point where a resting object waits (ours: in view,
 outside the joint workspace, so the arms stay at their own targets until it comes)."""
+
+
+LEARNED_LAYOUT_SETUPS = ("box", "ball")
+"""The set-ups of §4.6.1 run on the project's Chapter 4 layout (`DEFAULT_TWO_ARM_OFFSET`,
+the one the learned self-collision boundary was trained for). Note: that offset is the
+thesis' [0.25, 1.5, -0.1] m unmirrored, so the second arm stands 0.25 m ahead of the first
+where `app.dual_objects.SETUPS` (mirrored, the kinematic assessment) puts it 0.25 m behind."""
+
+
+def layout_offset(setup: str) -> tuple[float, float, float]:
+    """The second base relative to the first in the physics scene for a set-up (m)."""
+    if setup not in SETUPS:
+        raise ValueError(f"unknown set-up {setup!r}; choose from {sorted(SETUPS)}")
+    if setup in LEARNED_LAYOUT_SETUPS:
+        return tuple(float(v) for v in DEFAULT_TWO_ARM_OFFSET)
+    return SETUPS[setup].base_offset
+
+
+def layout_bases(setup: str) -> np.ndarray:
+    """Both bases (world, m) of the physics scene for a set-up."""
+    base = np.array([0.0, 0.0, PEDESTAL_HEIGHT])
+    return np.stack([base, base + np.asarray(layout_offset(setup))])
+
+
+def layout_collision_source(setup: str) -> CollisionSource:
+    """The learned row on the layout it was trained for, the exact row (B) on any other."""
+    if setup in LEARNED_LAYOUT_SETUPS:
+        return default_collision_source()
+    return "exact"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,8 +130,11 @@ class DualSceneParams:
     part: str = HANDOVER_PARTS[0]
     source: CollisionSource = "learned"
     solver: IKSolver = "proxsuite"
+    grasp_distance: float = GRASP_DISTANCE
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.grasp_distance) and 0 < self.grasp_distance <= 0.1):
+            raise ValueError(f"grasp distance must lie in (0, 0.1] m, got {self.grasp_distance}")
         if self.part not in HANDOVER_PARTS:
             raise ValueError(f"part must be one of {HANDOVER_PARTS}, got {self.part!r}")
         if not (np.isfinite(self.walk_speed) and self.walk_speed > 0):
@@ -90,14 +150,19 @@ class DualTask(Task):
         "(Chapter 4). Hold τ at 1 and push one arm: the other follows; at τ = 0 it does not."
     )
 
+    def __init__(self, seed: int = 0, setup: str = "box") -> None:
+        layout_offset(setup)  # validates the name
+        self.setup_name = setup
+        super().__init__(seed)
+
     def build(self) -> tuple[mujoco.MjSpec, list[ArmPlacement]]:
-        spec, placements = two_arms()
+        spec, placements = two_arms(base_offset=layout_offset(self.setup_name))
         add_dual_objects(spec)
         return spec, placements
 
     def setup(self) -> None:
         self.boundary = shipped_boundary()
-        source: CollisionSource = default_collision_source()
+        source = layout_collision_source(self.setup_name)
         self.params = DualSceneParams(source=source)
         self.bases = np.array([p.base_position for p in self.placements], dtype=float)
         self.model_ds, workspace = load_catching_ds(), load_catching_workspace()
@@ -109,7 +174,7 @@ class DualTask(Task):
         self.ik = DualArmIK(
             self.sim.model,
             self.sim.arms,
-            DualArmIKParams(source=source, solver=self.params.solver, task_dims=(3, 3)),
+            DualArmIKParams(source=source, solver=self.params.solver, task_dims=(6, 6)),
             boundary=self.boundary,
         )
         self.history: deque[tuple[float, ...]] = self.telemetry_history()
@@ -121,6 +186,10 @@ class DualTask(Task):
     def on_reset(self) -> None:
         self.capture = MarkerCapture(self.params.capture, self.sim.rng)
         self.coordinator.reset(self._hands())
+        self.own_palm_normals = np.array([arm.site_pose().rotation[:, 2] for arm in self.sim.arms])
+        self.palm_normals: np.ndarray | None = None  # from the latest measurement
+        self.grasped = False
+        self.grasp_time: float | None = None
         self.object_name = "box"
         self.motion: Motion | None = None
         self.motion_start = 0.0
@@ -145,7 +214,22 @@ class DualTask(Task):
         self.params = params
 
     # -- the object ------------------------------------------------------------------------
+    def _release(self) -> None:
+        """The hands open and the arms move again (a new object, motion or drag)."""
+        if self.grasped:
+            self.coordinator.reset(self._hands(), self.coordinator.own_targets)
+        self.grasped, self.grasp_time = False, None
+        self.closed = [False, False]
+        self.palm_normals = None
+
+    def start_motion(self, name: str, motion: Motion, thrown: bool) -> None:
+        """Send object ``name`` along ``motion`` from now (the assessments' entry point)."""
+        if name not in OBJECTS:
+            raise ValueError(f"unknown dual object {name!r}; choose from {sorted(OBJECTS)}")
+        self._switch_object(name, motion, thrown)
+
     def _switch_object(self, name: str, motion: Motion | None, thrown: bool) -> None:
+        self._release()
         if name != self.object_name:
             place_object(
                 self.sim.model, self.sim.data, self.object_name,
@@ -165,6 +249,7 @@ class DualTask(Task):
         position = finite_vector(position, 3, "object position")
         if self.motion is not None or self.object_name != "box":
             self._switch_object("box", None, thrown=False)
+        self._release()
         self.object_pose = Pose(position, np.asarray(rotation, dtype=float), np.zeros(3))
 
     def walk_in(self) -> None:
@@ -203,31 +288,70 @@ class DualTask(Task):
         pose = self.current_pose()
         obj = OBJECTS[self.object_name]
         place_object(sim.model, sim.data, self.object_name, pose.position, pose.rotation)
-        points = obj.points(pose.position, pose.rotation)
-        measurement = self.capture.observe(t, points)
+        goals = obj.hand_points(pose.position, pose.rotation)
+        if self.grasped:  # the robots stop once the fingers are closed (Fig. 4.10)
+            for index in range(2):
+                self.command_joint_velocities(index, np.zeros(7))
+            self._record(t, goals)
+            return
+        measurement = self.capture.observe(t, obj.points(pose.position, pose.rotation))
+        if measurement is not None:
+            seen = hand_goals(obj, measurement.markers)
+            self.palm_normals = seen.palm_normals
+            measurement = MarkerMeasurement(measurement.time, seen.points)
         arms = [measured_motion(arm) for arm in sim.arms]
         commands = self.coordinator.step(t, dt, arms, measurement)
-        twists = [c.velocity + TRACKING_GAIN * (c.position - a.position)
-                  for c, a in zip(commands, arms, strict=True)]  # fmt: skip
+        turns = self._palm_turns()
+        twists = [
+            np.concatenate([c.velocity + TRACKING_GAIN * (c.position - a.position), turn])
+            for c, a, turn in zip(commands, arms, turns, strict=True)
+        ]
         step = self.ik.solve(sim.data, twists)
         for index in range(2):
             self.command_joint_velocities(index, step.qdot[7 * index : 7 * index + 7])
         self.ik_telemetry = step.telemetry
-        gaps = self.hand_gaps(points)
+        gaps = self._record(t, goals)
+        limit = self.params.grasp_distance
         for index, arm in enumerate(sim.arms):
-            self.closed[index] = bool(gaps[index] < GRASP_DISTANCE) or (
-                self.closed[index] and gaps[index] < 2 * GRASP_DISTANCE
-            )  # closes at 2 cm, opens again beyond 4 cm (ours: no chattering at the edge)
+            self.closed[index] = bool(gaps[index] < limit) or (
+                self.closed[index] and gaps[index] < 2 * limit
+            )  # closes at the limit, opens again beyond twice it (ours: no chattering)
             arm.set_hand_closure(1.0 if self.closed[index] else 0.0)
-        tel = self.coordinator.telemetry
-        self.history.append((t, *tel.taus, tel.gamma, *gaps))
+        if all(self.closed):
+            self.grasped, self.grasp_time = True, t
+            self.object_pose = Pose(pose.position, pose.rotation, np.zeros(3))
+            self.motion = None  # the operator lets go: the object stays where it was grasped
 
-    def hand_gaps(self, points: np.ndarray) -> np.ndarray:
-        """Each hand's distance to its true reaching point (the assignment in force)."""
+    def _assignment(self) -> list[int]:
         intercept = self.coordinator.telemetry.intercept
-        order = list(intercept.assignment) if intercept is not None else [0, 1]
-        hands = self._hands()
-        return np.linalg.norm(hands - points[order], axis=1)
+        return list(intercept.assignment) if intercept is not None else [0, 1]
+
+    def _palm_turns(self) -> list[np.ndarray]:
+        """Each palm's angular velocity goal: its normal turned towards the mix of its own
+        direction and its reaching point's, weighted by τ_i (the dual behaviour, Eq. 4.4.1,
+        for the orientation); no roll about the normal."""
+        taus = self.coordinator.telemetry.taus
+        order = self._assignment()
+        turns = []
+        for index, arm in enumerate(self.sim.arms):
+            normal = arm.site_pose().rotation[:, 2]
+            goal = self.own_palm_normals[index]
+            if self.palm_normals is not None:
+                mixed = (1 - taus[index]) * goal + taus[index] * self.palm_normals[order[index]]
+                norm = float(np.linalg.norm(mixed))
+                goal = mixed / norm if norm > 1e-6 else self.palm_normals[order[index]]
+            turns.append(ORIENTATION_GAIN * np.cross(normal, goal))
+        return turns
+
+    def _record(self, t: float, goals: np.ndarray) -> np.ndarray:
+        tel = self.coordinator.telemetry
+        gaps = self.hand_gaps(goals)
+        self.history.append((t, *tel.taus, tel.gamma, *gaps))
+        return gaps
+
+    def hand_gaps(self, goals: np.ndarray) -> np.ndarray:
+        """Each palm site's distance to its true goal (the assignment in force)."""
+        return np.linalg.norm(self._hands() - goals[self._assignment()], axis=1)
 
     def view_centre(self) -> np.ndarray:
         # (ours) between the arms and the incoming object
