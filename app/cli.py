@@ -94,9 +94,13 @@ def build_parser() -> argparse.ArgumentParser:
     assess.add_argument("what", choices=["catch", "contact", "sca", "dual"])
     assess.add_argument(
         "--scenario", choices=["box", "rod", "handover", "ball", "fig_4_20"], default="box",
-        help="dual: which study of §4.6 (kinematic arms until the IK is wired)",
+        help="dual: which study of §4.6",
     )  # fmt: skip
     assess.add_argument("--png", type=_output_path, help="dual ball/fig_4_20: the error plot")
+    assess.add_argument(
+        "--model", choices=["physics", "kinematic"], default="physics",
+        help="dual: the arms in MuJoCo through the IK, or following their desired motion",
+    )  # fmt: skip
     assess.add_argument("--trials", type=_positive_int, default=20, help="trials per case")
     assess.add_argument("--seed", type=_seed, default=0)
     assess.add_argument("--object", choices=["ball", "brick", "toy", "all"], default="all")
@@ -273,7 +277,10 @@ def _assess(args: argparse.Namespace) -> int:
         from app.dual_assessment import assess
         from app.dual_assessment import table as format_table
 
-        result = assess(args.scenario, args.trials, args.seed, png_path=args.png)
+        result = assess(
+            args.scenario, args.trials, args.seed, png_path=args.png, model=args.model,
+            workers=args.workers,
+        )  # fmt: skip
     elif args.what == "catch":
         from app.catch_assessment import assess, format_table
 
