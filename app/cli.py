@@ -72,7 +72,18 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmarks: IK speed, LASA learning quality")
     bench.add_argument(
         "what",
-        choices=["ik", "lasa", "catch", "contact", "reach", "multiarm-ik", "sca", "sweep", "load"],
+        choices=[
+            "ik",
+            "lasa",
+            "catch",
+            "contact",
+            "reach",
+            "multiarm-ik",
+            "sca",
+            "sweep",
+            "load",
+            "dual",
+        ],
     )
     bench.add_argument("--json", type=_output_path, help="write the figures to this JSON file")
     bench.add_argument(
