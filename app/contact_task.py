@@ -191,6 +191,17 @@ class RunFigures(NamedTuple):
     reached_target: bool  # left at x^l / stopped at x^s, within REACHED_TOLERANCE
 
 
+class BoardGeometry(NamedTuple):
+    """The board's geometry in one step, built once and passed on (`ContactController.geometry`)."""
+
+    true_plane: Plane  # the board's top face
+    perceived_plane: Plane  # the plane the DS works with: offset by η, lowered by PRESS_DEPTH
+    points: ContactPoints  # x^c and x^l on the board as perceived
+    contact: np.ndarray  # x^c on the board (world)
+    leave: np.ndarray  # x^l or x^s on the board (world)
+    target: np.ndarray  # x^t above the board (world)
+
+
 class ContactController:
     """The whole pipeline for one arm and the board; `step` returns joint velocities."""
 
@@ -212,6 +223,7 @@ class ContactController:
         self.leave_local = np.array([0.12, 0.12, 0.0])
         self.target_local = np.array([0.12, 0.12, 0.12])
         self.last_runs: dict[bool, RunFigures] = {}  # the latest finished run per modulated
+        self._geometry_key: tuple | None = None  # what `geometry` was last built from
         self.reset()
 
     def _tool_bodies(self) -> set[int]:
@@ -264,24 +276,44 @@ class ContactController:
         p, R = self.board_frame()
         return p + R @ local
 
-    def true_plane(self) -> Plane:
+    def geometry(self) -> BoardGeometry:
+        """This step's board geometry, rebuilt only when the board, η, the correction the
+        first touch measured or a marker changed since it was last built."""
+        body = self.board_body
+        key = (
+            self.data.xpos[body].tobytes(), self.data.xmat[body].tobytes(), self.eta,
+            self.surface_correction, self.contact_local.tobytes(), self.leave_local.tobytes(),
+            self.target_local.tobytes(),
+        )  # fmt: skip
+        if key != self._geometry_key:
+            self._geometry = self._build_geometry()
+            self._geometry_key = key
+        return self._geometry
+
+    def _build_geometry(self) -> BoardGeometry:
         p, R = self.board_frame()
-        return Plane(R[:, 2], float(R[:, 2] @ p))
+        R = R.copy()  # kept between steps: not a view on the live data
+        true_plane = Plane(R[:, 2], float(R[:, 2] @ p))
+        # The DS's plane: the board as perceived (offset by η), lowered by PRESS_DEPTH so
+        # that the tool presses lightly while it slides.
+        offset = true_plane.offset + self.eta + self.surface_correction
+        perceived = Plane(true_plane.normal, offset - PRESS_DEPTH)
+        contact, leave = p + R @ self.contact_local, p + R @ self.leave_local
+        normal_shift = (self.eta + self.surface_correction) * true_plane.normal
+        points = ContactPoints(contact + normal_shift, leave + normal_shift)
+        return BoardGeometry(true_plane, perceived, points, contact, leave,
+                             p + R @ self.target_local)  # fmt: skip
+
+    def true_plane(self) -> Plane:
+        return self.geometry().true_plane
 
     def perceived_plane(self) -> Plane:
-        """The plane the DS works with: the board as perceived (offset by η), lowered by
-        PRESS_DEPTH so that the tool presses lightly while it slides."""
-        plane = self.true_plane()
-        offset = plane.offset + self.eta + self.surface_correction
-        return Plane(plane.normal, offset - PRESS_DEPTH)
+        """The plane the DS works with (`BoardGeometry.perceived_plane`)."""
+        return self.geometry().perceived_plane
 
     def task(self) -> ContactPoints:
         """x^c and x^l on the board as perceived (shifted with it along the normal)."""
-        plane = self.true_plane()
-        shift = (self.eta + self.surface_correction) * plane.normal
-        return ContactPoints(
-            self.world(self.contact_local) + shift, self.world(self.leave_local) + shift
-        )
+        return self.geometry().points
 
     def _modulation_from_limits(self) -> ModulationParams | None:
         """Proposition 2 at the current posture (module doc); None when not asked for."""
@@ -322,11 +354,11 @@ class ContactController:
         xd_measured = jac[:3] @ arm.qd
         touching, force = self.contact_force()
         self._track_impacts(t, x, xd_measured, touching)
-        plane = self.perceived_plane()  # after the first touch may have measured the board
+        board = self.geometry()  # after the first touch may have measured the board
+        plane, task = board.perceived_plane, board.points
         if np.linalg.norm(x - self.x_d) > REPLAN_DISTANCE:  # pushed: restart from the arm
             self.x_d, self.v_d = x.copy(), xd_measured.copy()
-        task = self.task()
-        aim = self.world(self.target_local) if self.done else task.contact
+        aim = board.target if self.done else task.contact
         f = p.approach.acceleration(self.x_d, self.v_d, aim)
         if p.modulated and not self.done:
             out = modulate(
@@ -357,7 +389,7 @@ class ContactController:
         w = -p.orientation_gain * rotation_error(R, tool_down)
         twist = np.concatenate([self.v_d + p.tracking_gain * (self.x_d - x), w])
         tel = self.telemetry
-        true_plane = self.true_plane()
+        true_plane = board.true_plane
         tel.distance = true_plane.distance(x)
         tel.normal_speed = float(true_plane.normal @ xd_measured)
         tel.force, tel.in_contact = force, touching
@@ -371,10 +403,10 @@ class ContactController:
             return self.on_surface
         return plane.distance(self.x_d) <= 1e-6
 
-    def _at_leave(self, x: np.ndarray) -> bool:
+    def _at_leave(self, x: np.ndarray, board: BoardGeometry) -> bool:
         """Has the sliding tool reached x^l: within LEAVE_TOLERANCE of it along the sliding
         direction x^l - x^c (or beyond), and within 2 cm of it sideways?"""
-        x_c, x_l = self.world(self.contact_local), self.world(self.leave_local)
+        x_c, x_l = board.contact, board.leave
         along = x_l - x_c
         length = float(np.linalg.norm(along))
         if length < 1e-6:
@@ -382,7 +414,7 @@ class ContactController:
         u = along / length
         offset = x - x_l
         ahead = float(offset @ u)
-        normal = self.true_plane().normal
+        normal = board.true_plane.normal
         sideways = float(np.linalg.norm(offset - ahead * u - (offset @ normal) * normal))
         return ahead >= -LEAVE_TOLERANCE and sideways < 0.02
 
@@ -392,8 +424,8 @@ class ContactController:
 
     def _track_impacts(self, t: float, x: np.ndarray, v: np.ndarray, touching: bool) -> None:
         tel = self.telemetry
-        plane = self.perceived_plane()
-        true_plane = self.true_plane()
+        board = self.geometry()
+        plane, true_plane = board.perceived_plane, board.true_plane
         normal = true_plane.normal
         height = true_plane.distance(x)
         if not self.entered_transition and height <= self.modulation_params().rho:
@@ -422,9 +454,14 @@ class ContactController:
                 self.on_surface = False  # a real separation, not a flicker of the contact
             # The fastest approach over the last few steps (the step of contact is braked).
             self.approach_speed = min(float(normal @ v), 0.9 * self.approach_speed + 0.0)
-        plane = self.perceived_plane()
+        board = self.geometry()  # the touch may have corrected the perceived plane
         leaving = self.params.modulation.objective == "leave" and not self.done
-        if leaving and touching and self._believes_contact(plane) and self._at_leave(x):
+        if (
+            leaving
+            and touching
+            and self._believes_contact(board.perceived_plane)
+            and (self._at_leave(x, board))
+        ):
             # Arrived at x^l: hand over to the nominal DS, which lifts the tool away
             # (the bump of Eq. 5.3.10 alone barely lifts Γ above ρ; see module doc).
             self.done = True
@@ -467,7 +504,7 @@ class ContactController:
             return self.done
         x = self.arm.site_pose().position
         resting = math.hypot(*(self.arm.jacobian()[:3] @ self.arm.qd)) < 0.005
-        close = float(np.linalg.norm(x - self.world(self.leave_local))) < REACHED_TOLERANCE / 2
+        close = float(np.linalg.norm(x - self.geometry().leave)) < REACHED_TOLERANCE / 2
         return self.telemetry.in_contact and resting and close
 
 

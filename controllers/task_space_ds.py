@@ -35,22 +35,40 @@ class PoseDSParams:
                 raise ValueError(f"{field.name} must be finite and > 0, got {value}")
 
 
+def norm3(v: np.ndarray) -> float:
+    """‖v‖ of a vector as ``np.linalg.norm`` computes it (√(v·v), the same bits), without
+    its dispatch (a third of its time)."""
+    return math.sqrt(v.dot(v))
+
+
 def _saturate(v: np.ndarray, limit: float) -> np.ndarray:
-    norm = float(np.linalg.norm(v))
+    norm = norm3(v)
     return v if norm <= limit else v * (limit / norm)
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of two 3-vectors: ``np.cross``'s products and differences in the same order
+    (so the same bits), without its axis handling (about 20 µs a call at 500 Hz)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
 
 
 def aligning_rotation(current: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """The smallest rotation (Rodrigues) turning unit vector ``current`` onto ``goal``;
     the identity when they coincide (or when either is zero)."""
-    axis = np.cross(current, goal)
-    s, c = float(np.linalg.norm(axis)), float(np.clip(current @ goal, -1.0, 1.0))
+    axis = cross3(current, goal)
+    s, c = norm3(axis), min(max(float(current @ goal), -1.0), 1.0)
     if s < 1e-9:
         return np.eye(3)
-    k = axis / s
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    kx, ky, kz = (axis / s).tolist()
+    K = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
     angle = np.arctan2(s, c)
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+    return _IDENTITY + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
 
 
 def rotation_error(R: np.ndarray, R_target: np.ndarray) -> np.ndarray:

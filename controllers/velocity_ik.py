@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from collections.abc import Sequence
 from typing import Literal, NamedTuple
 
@@ -89,6 +90,16 @@ class JointLimits:
         """Conservative upper position bound q⁺."""
         return self.q_max - self.margin
 
+    @functools.cached_property
+    def position_bounds(self) -> np.ndarray:
+        """[q⁻; q⁺] as rows of one array (Eq. 4.5.3 computes both bounds at once)."""
+        return np.stack([self.lower, self.upper])
+
+    @functools.cached_property
+    def qd_min(self) -> np.ndarray:
+        """The lower speed limit q̇⁻ = -q̇⁺."""
+        return -self.qd_max
+
     def minimum_intensify_coefficient(self) -> float:
         """Xia and Wang's lower bound on μ: max_i (q̇_i⁺ - q̇_i⁻) / (q_i⁺ - q_i⁻)."""
         return float(np.max(2 * self.qd_max / (self.upper - self.lower)))
@@ -114,10 +125,11 @@ def joint_velocity_bounds(
     With an explicit Euler step of length dt <= 1/μ the next joint position stays inside
     [q⁻, q⁺] whenever the current one is.
     """
-    qd_max = limits.qd_max
-    lower = np.minimum(np.maximum(mu * (limits.lower - q), -qd_max), qd_max)
-    upper = np.minimum(np.maximum(mu * (limits.upper - q), -qd_max), qd_max)
-    return lower, upper
+    # Both bounds as the rows of one array, clipped in place: four array operations instead
+    # of ten (this runs at 500 Hz); elementwise, so the same bits as bound by bound.
+    bounds = mu * (limits.position_bounds - q)
+    np.minimum(np.maximum(bounds, limits.qd_min, out=bounds), limits.qd_max, out=bounds)
+    return bounds[0], bounds[1]
 
 
 DEFAULT_INTENSIFY = 10.0
@@ -228,7 +240,11 @@ class VelocityIK:
         self._task_weights = [
             np.array([w.position] * 3 + [w.orientation] * (dim - 3)) for dim in self.task_dims
         ]
+        self._task_weight_columns = [S[:, None] for S in self._task_weights]
+        self._arm_sizes = [lim.n for lim in self.arm_limits]
         self._regularisation = w.damping * np.eye(self.n_q)
+        self._no_slack = np.zeros(self.n_in)
+        self._no_slack.flags.writeable = False  # shared by every box-QP answer
 
     def objective(
         self, q: np.ndarray, jacobians: Sequence[np.ndarray], twists: Sequence[np.ndarray]
@@ -248,16 +264,17 @@ class VelocityIK:
         H = self._regularisation.copy()
         g = np.zeros(self.n_q)
         tasks = []
-        for idx, J, xi, S, lim in zip(
-            self._blocks, jacobians, twists, self._task_weights, self.arm_limits, strict=True
-        ):
+        for idx, J, xi, S, S_column, n in zip(
+            self._blocks, jacobians, twists, self._task_weights, self._task_weight_columns,
+            self._arm_sizes, strict=True,
+        ):  # fmt: skip
             J = np.asarray(J, dtype=float)
             xi = np.asarray(xi, dtype=float)
-            if J.shape != (S.size, lim.n) or xi.shape != (S.size,):
-                raise ValueError(f"expected a ({S.size}, {lim.n}) Jacobian and a ({S.size},) twist")
+            if J.shape != (S.size, n) or xi.shape != (S.size,):
+                raise ValueError(f"expected a ({S.size}, {n}) Jacobian and a ({S.size},) twist")
             if not (np.isfinite(J).all() and np.isfinite(xi).all()):
                 raise ValueError("Jacobian and twist must be finite")
-            weighted = S[:, None] * J
+            weighted = S_column * J
             H[idx, idx] += weighted.T @ weighted
             g[idx] -= weighted.T @ (S * xi)
             tasks.append((idx, J, xi, S))
@@ -288,9 +305,7 @@ class VelocityIK:
             qdot = solve_box_qp(objective.H, objective.g, lower, upper, start=self._previous)
             self._previous = qdot
             if not self.n_in or np.all(C_q @ qdot <= u_q):
-                return IKSolution(
-                    qdot, _task_error(objective, qdot), np.zeros(self.n_in), 0, True, True
-                )
+                return IKSolution(qdot, _task_error(objective, qdot), self._no_slack, 0, True, True)
         if not self.n_in:
             C_q = u_q = None
         return self._solve_proxsuite(objective, C_q, u_q)
@@ -366,6 +381,8 @@ _INACTIVE = 1e20
 
 def _task_error(objective: QPObjective, qdot: np.ndarray) -> float:
     """|S (J q̇ - ξ̇^R)| over all arms' tasks."""
-    return float(
-        np.sqrt(sum(np.sum((S * (J @ qdot[i] - xi)) ** 2) for i, J, xi, S in objective.tasks))
-    )
+    total = 0  # summed as ``sum`` would: the same bits as before this loop was unrolled
+    for i, J, xi, S in objective.tasks:
+        residual = S * (J @ qdot[i] - xi)
+        total = total + (residual * residual).sum()
+    return math.sqrt(total)
