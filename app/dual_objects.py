@@ -13,8 +13,9 @@ reaching point; the thesis tracked the feasible reaching points with OptiTrack a
 - rod 150 cm long, 1 cm thick (§4.6.1.3), reaching points 55 cm either side of its middle
   (ours: one hand in front of each base, 1.26 m apart), the palms facing the incoming rod;
 - bumper 2.2 kg, front panel 2.9 kg, fender 2.4 kg (Table 4.2) as boxes of our sizes (the
-  thesis shows them only in Fig. 4.15), reaching points near their two ends on the face
-  turned to the arms (ours: the operator holds the part out, the palms meet its near face);
+  thesis shows them only in Fig. 4.15), reaching points at their two ends, the palms
+  pressed on the end faces from outside as on the box (ours: measured, palms on the face
+  turned to the arms put the elbows into the part, which the arms then pushed);
 - ball Ø 1.2 m (Fig. 4.12), reaching points on its two sides facing the arms; it does not
   collide (that study assumed the end-effectors perfectly tracked).
 
@@ -99,25 +100,25 @@ OBJECTS: dict[str, DualObject] = {
     for o in (
         # mass (ours): a cardboard box with some content; the thesis gives none.
         DualObject("box", "box 60 × 60 × 40 cm", "box", (0.3, 0.3, 0.2), 2.0,
-                   ((0.0, -0.3, 0.0), (0.0, 0.3, 0.0)), (_SIDE_OUT[0], _SIDE_OUT[1]),
-                   PALM_STANDOFF, (0.75, 0.6, 0.4, 1.0)),
+                   ((0.0, -0.3, 0.0), (0.0, 0.3, 0.0)), _SIDE_OUT, PALM_STANDOFF,
+                   (0.75, 0.6, 0.4, 1.0)),
         # mass (ours): a 1.5 m aluminium tube of 1 cm, about 0.15 kg. The palm site on the
         # rod's axis leaves the palm 2.5 cm from its surface, inside the closing fingers.
         DualObject("rod", "rod 150 × 1 cm", "cylinder", (0.005, 0.75), 0.15,
                    ((0.0, -0.55, 0.0), (0.0, 0.55, 0.0)), (_NEAR_OUT, _NEAR_OUT), 0.0,
                    (0.85, 0.2, 0.2, 1.0)),
         DualObject("bumper", "bumper (2.2 kg, plastic)", "box", (0.12, 0.7, 0.15), 2.2,
-                   ((-0.12, -0.45, 0.0), (-0.12, 0.45, 0.0)), (_NEAR_OUT, _NEAR_OUT),
-                   PALM_STANDOFF, (0.2, 0.2, 0.22, 1.0)),
+                   ((0.0, -0.7, 0.0), (0.0, 0.7, 0.0)), _SIDE_OUT, PALM_STANDOFF,
+                   (0.2, 0.2, 0.22, 1.0)),
         DualObject("front_panel", "front panel (2.9 kg, metal)", "box", (0.03, 0.55, 0.3), 2.9,
-                   ((-0.03, -0.45, 0.0), (-0.03, 0.45, 0.0)), (_NEAR_OUT, _NEAR_OUT),
-                   PALM_STANDOFF, (0.7, 0.72, 0.75, 1.0)),
+                   ((0.0, -0.55, 0.0), (0.0, 0.55, 0.0)), _SIDE_OUT, PALM_STANDOFF,
+                   (0.7, 0.72, 0.75, 1.0)),
         DualObject("fender", "fender (2.4 kg, metal)", "box", (0.1, 0.5, 0.25), 2.4,
-                   ((-0.1, -0.4, 0.0), (-0.1, 0.4, 0.0)), (_NEAR_OUT, _NEAR_OUT),
-                   PALM_STANDOFF, (0.55, 0.6, 0.68, 1.0)),
+                   ((0.0, -0.5, 0.0), (0.0, 0.5, 0.0)), _SIDE_OUT, PALM_STANDOFF,
+                   (0.55, 0.6, 0.68, 1.0)),
         # mass (ours): a light inflatable ball; it never touches anything.
         DualObject("ball", "ball Ø 1.2 m", "sphere", (0.6,), 0.5,
-                   ((0.0, -0.6, 0.0), (0.0, 0.6, 0.0)), (_SIDE_OUT[0], _SIDE_OUT[1]), 0.0,
+                   ((0.0, -0.6, 0.0), (0.0, 0.6, 0.0)), _SIDE_OUT, 0.0,
                    (0.3, 0.55, 0.9, 0.35), False),
     )
 }  # fmt: skip
