@@ -87,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("--json", type=_output_path, help="write the figures to this JSON file")
     bench.add_argument(
-        "--repeats", type=_positive_int, default=5, help="ik, catch: passes over the problems"
+        "--repeats", type=_positive_int, default=5, help="ik, catch, contact, reach: passes"
     )
     bench.add_argument(
         "--order", choices=["1", "2", "both"], default="both", help="lasa: which learner"
@@ -401,7 +401,7 @@ def _write_json(path: Path | None, figures: dict) -> None:
 
 def _bench_arguments(args: argparse.Namespace) -> dict:
     """The keyword arguments of the benchmark ``args.what`` from the command line."""
-    if args.what == "ik":
+    if args.what in ("ik", "contact", "reach"):
         return {"repeats": args.repeats}
     if args.what == "catch":
         return {"n_throws": args.throws, "repeats": args.repeats}

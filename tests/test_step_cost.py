@@ -7,7 +7,13 @@ import json
 import numpy as np
 import pytest
 
-from app.bench.step_cost import physics_step_us, ratio_figures, timed_control
+from app.bench.step_cost import (
+    phase_figures,
+    physics_step_us,
+    ratio_figures,
+    timed_control,
+    timed_steps,
+)
 from app.cli import main
 from app.scenes import SCENES
 
@@ -33,8 +39,49 @@ def test_ratio_figures_divide_the_medians() -> None:
 
 def test_bench_reach_writes_the_ratio(tmp_path) -> None:
     out = tmp_path / "reach.json"
-    assert main(["bench", "reach", "--json", str(out)]) == 0
+    assert main(["bench", "reach", "--repeats", "2", "--json", str(out)]) == 0
     figures = json.loads(out.read_text())
-    assert figures["controller_steps"] == 2000
+    assert figures["controller_steps"] == 2000 and figures["passes"] == 2
     ratio = figures["controller_step_us_median"] / figures["physics_step_us_median"]
     assert figures["controller_over_physics"] == pytest.approx(ratio)
+
+
+def test_timed_steps_label_each_step_with_the_phase_it_began_in() -> None:
+    class Counter:
+        phase = "before"
+
+        def step(self, n: int) -> int:
+            self.phase = "after"  # the phase changes during the step
+            return n + 1
+
+    controller = Counter()
+    times = timed_steps(controller, lambda: controller.phase)
+    assert [controller.step(1), controller.step(2)] == [2, 3]
+    assert [phase for phase, _ in times] == ["before", "after"]
+    assert all(t > 0 for _, t in times)
+
+
+def test_phase_figures_take_the_median_of_the_passes_medians() -> None:
+    passes = [[("a", 10.0), ("a", 30.0), ("b", 50.0)], [("a", 20.0), ("a", 40.0), ("b", 70.0)]]
+    figures = phase_figures(passes, np.array([4.0, 5.0, 6.0]))
+    assert figures["controller_step_us_median"] == 35.0  # medians 30 and 40
+    assert figures["controller_step_us_median_a"] == 25.0  # 20 and 30
+    assert figures["controller_step_us_median_b"] == 60.0
+    assert figures["controller_over_physics_b"] == pytest.approx(12.0)
+    assert figures["controller_over_physics"] == pytest.approx(7.0)
+    assert figures["controller_step_us_p99"] == pytest.approx(np.percentile([10, 30, 50], 99))
+    alone = phase_figures(passes, np.array([5.0]), per_phase=False)
+    assert not [key for key in alone if key.endswith(("_a", "_b"))]
+    with pytest.raises(ValueError, match="at least one pass"):
+        phase_figures([], np.array([5.0]))
+
+
+def test_bench_contact_reports_each_phase_against_physics(tmp_path) -> None:
+    out = tmp_path / "contact.json"
+    assert main(["bench", "contact", "--repeats", "1", "--json", str(out)]) == 0
+    figures = json.loads(out.read_text())
+    physics = figures["physics_step_us_median"]
+    for phase in ("approaching", "sliding", "leaving"):
+        ratio = figures[f"controller_step_us_median_{phase}"] / physics
+        assert figures[f"controller_over_physics_{phase}"] == pytest.approx(ratio)
+    assert figures["controller_steps"] == 5000 and figures["passes"] == 1

@@ -3,7 +3,9 @@
 The controller step (perception, prediction, intercept choice, Eq. 3.3.5 with the exact
 softness step, orientation, fingers and the QP IK) is timed inside real headless throws,
 from each throw to its outcome, overall and per phase (waiting for a prediction, catching,
-stopping, holding); physics is not included. Every softness problem met on the way is
+stopping, holding), against the physics of one control period timed after each throw on a
+copy of its state (`app.bench.step_cost`; issue 18's target ≤ 4× in every phase); physics is
+not inside the step times. Every softness problem met on the way is
 recorded and solved again by our exact step and by scipy's COBYLA (the thesis' solver,
 there with a 1 ms budget) in the same process, so their ratio is fair. Figures are
 medians.
@@ -20,13 +22,15 @@ import numpy as np
 from scipy.optimize import minimize
 
 import app.catching as catching
+from app.bench.step_cost import PhaseTimes, phase_figures, physics_step_us, timed_steps
 from app.thrown_objects import OBJECTS
 from controllers.soft_catching import maximise_softness, softness_rows
 
 
-def _record_problems(n_throws: int, seed: int) -> tuple[list[tuple[str, float]], list[tuple]]:
-    """(phase, controller step time in µs) of every step from each throw to its outcome, and
-    the softness problems of ``n_throws`` soft throws."""
+def _record_problems(n_throws: int, seed: int) -> tuple[PhaseTimes, list[tuple], np.ndarray]:
+    """(phase, controller step time in µs) of every step from each throw to its outcome, the
+    softness problems of ``n_throws`` soft throws, and the physics of a control period (µs)
+    timed after each throw."""
     from app.catch_trial import SETTLE_STEPS, catch_task
 
     problems: list[tuple] = []
@@ -36,28 +40,22 @@ def _record_problems(n_throws: int, seed: int) -> tuple[list[tuple[str, float]],
         problems.append((args, kwargs))
         return original(*args, **kwargs)
 
-    step_times: list[tuple[str, float]] = []
+    step_times: PhaseTimes = []
+    physics: list[np.ndarray] = []
     catching.maximise_softness = recording  # a measurement harness: restored below
     try:
         for i in range(n_throws):
             rig = catch_task(seed + i, object_name=list(OBJECTS)[i % len(OBJECTS)])
-            controller = rig.catcher
-            timed = controller.step
             for _ in range(SETTLE_STEPS):
                 rig.sim.step()
-
-            def timed_step(*args, timed=timed, controller=controller):
-                phase = controller.phase.value
-                start = time.perf_counter_ns()
-                out = timed(*args)
-                step_times.append((phase, (time.perf_counter_ns() - start) / 1e3))
-                return out
-
-            controller.step = timed_step
+            controller = rig.catcher
+            times = timed_steps(controller, lambda c=controller: c.phase.value)
             rig.run_throw(rig.random_throw())
+            step_times += times
+            physics.append(physics_step_us(rig.sim))
     finally:
         catching.maximise_softness = original
-    return step_times, problems
+    return step_times, problems, np.concatenate(physics)
 
 
 def _cobyla(args: tuple, kwargs: dict) -> float:
@@ -91,34 +89,24 @@ def run_catch_benchmark(
         raise ValueError("repeats must be at least 1")
     # Only the first pass keeps its softness problems: holding every pass's would slow
     # the later passes down (memory), and they repeat the first's anyway.
-    passes = [_record_problems(n_throws, seed)]
-    passes += [(_record_problems(n_throws, seed)[0], []) for _ in range(repeats - 1)]
-    problems = passes[0][1][:max_problems]
+    runs = [_record_problems(n_throws, seed)]
+    for _ in range(repeats - 1):
+        steps, _, physics = _record_problems(n_throws, seed)
+        runs.append((steps, [], physics))
+    problems = runs[0][1][:max_problems]
     exact = []
     for args, kwargs in problems:
         start = time.perf_counter_ns()
         maximise_softness(*args, **kwargs)
         exact.append((time.perf_counter_ns() - start) / 1e3)
     cobyla = [_cobyla(args, kwargs) for args, kwargs in problems]
-
-    def median_over_passes(phase: str | None) -> float:
-        return float(
-            np.median([
-                np.median([t for p, t in steps if phase is None or p == phase])
-                for steps, _ in passes
-            ])
-        )  # fmt: skip
-
-    first = passes[0][0]
-    phases = [ph.value for ph in catching.Phase if any(p == ph.value for p, _ in first)]
+    passes = [steps for steps, _, _ in runs]
     return {
-        "controller_step_us_median": median_over_passes(None),
-        "controller_step_us_p99": float(np.percentile([t for _, t in first], 99)),
-        **{f"controller_step_us_median_{ph}": median_over_passes(ph) for ph in phases},
+        **phase_figures(passes, np.concatenate([physics for _, _, physics in runs])),
         "softness_step_us_median": float(np.median(exact)),
         "cobyla_softness_step_us_median": float(np.median(cobyla)),
         "speedup_vs_cobyla": float(np.median(cobyla) / np.median(exact)),
         "softness_problems": len(problems),
-        "controller_steps": len(first),
+        "controller_steps": len(passes[0]),
         "passes": repeats,
     }

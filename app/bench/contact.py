@@ -3,9 +3,12 @@
 `modulate` (Eq. 5.2.1-5.2.3 with the inelastic law of Theorem 6 and the leaving Γ of
 Eq. 5.3.10) is timed on states drawn around a tilted plane; the contact scene's controller
 step (board geometry, contact force, modulation, orientation, QP IK) is timed inside a
-headless run. Medians over all calls.
+headless run, overall and per phase (approaching until the first touch, sliding, leaving
+once the tool is handed to the nominal DS at x^l), against the physics of its control
+period on the same model in the same run (`app.bench.step_cost`; issue 18's target ≤ 4×).
+Medians over all calls; with ``repeats`` the median of the passes' medians.
 
-Run: ``compliant-ds bench contact --json benchmarks/results/contact.json``.
+Run: ``compliant-ds bench contact --repeats 3 --json benchmarks/results/bench_contact.json``.
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from app.bench.step_cost import PhaseTimes, phase_figures, physics_step_us, timed_steps
+from app.contact_task import ContactController
 from controllers.contact_modulation import ContactPoints, ModulationParams, Plane, modulate
 
 
@@ -34,34 +39,40 @@ def _time_modulation(n: int, seed: int) -> np.ndarray:
     return times
 
 
-def _time_controller(seconds: float, seed: int) -> np.ndarray:
+def contact_phase(controller: ContactController) -> str:
+    """approaching (no touch yet), sliding (touched, not yet at x^l) or leaving."""
+    if controller.done:
+        return "leaving"
+    return "approaching" if controller.telemetry.first_contact is None else "sliding"
+
+
+def _time_controller(seconds: float, seed: int) -> tuple[PhaseTimes, np.ndarray]:
+    """One headless run of the contact scene: its controller steps by phase, then the
+    physics of one control period timed on a copy of the final state."""
     from app.tasks.contact import SurfaceContactTask
 
     scene = SurfaceContactTask(seed=seed)
-    controller = scene.controller
-    times: list[float] = []
-    step = controller.step
-
-    def timed(*args):
-        start = time.perf_counter_ns()
-        out = step(*args)
-        times.append((time.perf_counter_ns() - start) / 1e3)
-        return out
-
-    controller.step = timed
+    times = timed_steps(scene.controller, lambda: contact_phase(scene.controller))
     for _ in range(round(seconds / scene.sim.control_dt)):
         scene.sim.step()
-    return np.array(times)
+    return times, physics_step_us(scene.sim)
 
 
-def run_contact_benchmark(n: int = 20_000, seconds: float = 6.0, seed: int = 0) -> dict[str, Any]:
+def run_contact_benchmark(
+    n: int = 20_000, seconds: float = 10.0, seed: int = 0, repeats: int = 1
+) -> dict[str, Any]:
+    """``modulate`` on ``n`` random states; ``repeats`` headless runs of ``seconds`` (10 s:
+    seed 0's approach touches at about 6.4 s and leaves x^l at about 8.1 s)."""
+    if repeats < 1:
+        raise ValueError("repeats must be at least 1")
     modulation = _time_modulation(n, seed)
-    steps = _time_controller(seconds, seed)
+    runs = [_time_controller(seconds, seed) for _ in range(repeats)]
+    passes = [steps for steps, _ in runs]
     return {
         "modulation_us_median": float(np.median(modulation)),
         "modulation_us_p99": float(np.percentile(modulation, 99)),
-        "controller_step_us_median": float(np.median(steps)),
-        "controller_step_us_p99": float(np.percentile(steps, 99)),
+        **phase_figures(passes, np.concatenate([physics for _, physics in runs])),
         "modulation_calls": n,
-        "controller_steps": int(steps.size),
+        "controller_steps": len(passes[0]),
+        "passes": repeats,
     }

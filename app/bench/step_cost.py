@@ -3,13 +3,15 @@
 `physics_step_us` times the ``mj_step`` calls of one control period (the simulation's
 substeps) on a copy of a task's state, so the controller's cost can be read as a ratio
 (`controller_over_physics`) that does not depend on how fast the machine is today.
-`timed_control` wraps a task's controller to collect its step times.
+`timed_control` wraps a task's controller to collect its step times; `timed_steps` wraps a
+controller object's ``step`` and labels each time with the controller's phase, and
+`phase_figures` reports several passes of such times overall and per phase.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -55,3 +57,56 @@ def ratio_figures(controller_us: np.ndarray, physics_us: np.ndarray) -> dict[str
         "physics_step_us_median": physics,
         "controller_over_physics": controller / physics,
     }
+
+
+PhaseTimes = list[tuple[str, float]]
+"""(phase at the start of the step, µs) of every timed controller step, in order."""
+
+
+def timed_steps(controller: object, phase: Callable[[], str]) -> PhaseTimes:
+    """Time every later call of ``controller.step`` (µs), labelled with ``phase()`` as it
+    was when the step began (appended to the returned list)."""
+    step = controller.step  # type: ignore[attr-defined]
+    times: PhaseTimes = []
+
+    def timed(*args, **kwargs):
+        current = phase()
+        start = time.perf_counter_ns()
+        out = step(*args, **kwargs)
+        times.append((current, (time.perf_counter_ns() - start) / 1e3))
+        return out
+
+    controller.step = timed  # type: ignore[attr-defined]
+    return times
+
+
+def phase_figures(
+    passes: Sequence[PhaseTimes], physics_us: np.ndarray, per_phase: bool = True
+) -> dict[str, float]:
+    """`ratio_figures` over several passes of the same run, overall and (``per_phase``)
+    per phase.
+
+    A median is the median of the passes' medians (this machine has slow spells); the p99 is
+    the first pass's; every ratio divides by the physics median. Phases are named as the
+    first pass met them, ``controller_step_us_median_<phase>`` and
+    ``controller_over_physics_<phase>``.
+    """
+    if not passes or not passes[0]:
+        raise ValueError("phase_figures needs at least one pass with a timed step")
+    physics = float(np.median(physics_us))
+
+    def median_over_passes(phase: str | None) -> float:
+        medians = [
+            np.median([t for p, t in steps if phase is None or p == phase]) for steps in passes
+            if any(phase is None or p == phase for p, _ in steps)
+        ]  # fmt: skip
+        return float(np.median(medians))
+
+    figures = ratio_figures(np.array([t for _, t in passes[0]]), physics_us)
+    overall = median_over_passes(None)
+    figures.update(controller_step_us_median=overall, controller_over_physics=overall / physics)
+    for phase in dict.fromkeys(p for p, _ in passes[0]) if per_phase else ():
+        median = median_over_passes(phase)
+        figures[f"controller_step_us_median_{phase}"] = median
+        figures[f"controller_over_physics_{phase}"] = median / physics
+    return figures
