@@ -7,6 +7,10 @@ the widget shows the value in force again. Widgets always show what the task use
 a refused value, a scripted change, or a value another setting decides (then the widget is
 also disabled). That sync runs only when no command is waiting, so it never undoes a
 user's change on its way to the physics thread.
+
+Threads: the callbacks are coroutines, so viser runs them on its event loop, the one
+thread that may write to viser (app/server.py); the server calls `update` and
+`update_plots` on that loop too.
 """
 
 from __future__ import annotations
@@ -91,7 +95,7 @@ class ScenePanel:
             self.buttons[action.label] = button
 
     def _on_widget(self, key: str, handle: Any):
-        def changed(event: viser.GuiEvent) -> None:
+        async def changed(event: viser.GuiEvent) -> None:
             if event.client is None:  # our own sync of the value in force
                 return
             value = handle.value
@@ -101,7 +105,7 @@ class ScenePanel:
         return changed
 
     def _on_action(self, action: Action):
-        def clicked(event: viser.GuiEvent) -> None:
+        async def clicked(event: viser.GuiEvent) -> None:
             self._submit(event, lambda: cmd.SceneCall(action, self.scene.name))
 
         return clicked
@@ -140,7 +144,7 @@ class ScenePanel:
                 self.gizmos[overlay.name] = (overlay, handle)
 
     def _on_gizmo(self, gizmo: Gizmo):
-        def moved(event) -> None:
+        async def moved(event) -> None:
             if event.client is None:
                 return
             phase = getattr(event, "phase", "update")
@@ -174,7 +178,7 @@ class ScenePanel:
     # -- refresh from the task ---------------------------------------------------------------------
     def update(self, task: Task, quiet: bool) -> None:
         """Overlays and status from the task; widgets and gizmos too when ``quiet`` (no
-        command waiting). Runs on the physics thread."""
+        command waiting). Runs on viser's event loop while the physics thread waits."""
         for status, handle in self._status:
             handle.content = status.text(task)
         for sphere, handle in self._markers:

@@ -7,8 +7,23 @@ follow the presenter's view), the scene's panel (`app.panel`, built from the sce
 parameter table and overlays) and mouse perturbation: every moving body's meshes accept a
 left-drag, which becomes a spring from the grabbed point to the pointer.
 
-Threads: viser runs callbacks on its pool; they only validate and queue commands. One
-physics thread applies the commands, steps the simulation and pushes poses at ~30 Hz.
+Threads: every call into viser runs on viser's event loop. viser's message buffers are not
+safe to write from another thread (``AsyncMessageBuffer.push`` sets an ``asyncio.Event``,
+whose waiter deque the loop mutates as it waits: "deque mutated during iteration"), and
+viser runs synchronous callbacks on a thread pool, so every callback here is a coroutine
+(viser runs those on its loop; they only validate, queue commands and answer the sender).
+One physics thread applies the commands and steps the simulation; about 30 times a second
+it hands the drawing (poses, overlays, plots, readout) to the loop and waits for it, so the
+drawing reads a simulation that is not moving.
+
+Memory: a task holds MuJoCo's native memory (~21 MB for the catch scene) that Python's
+cyclic collector does not weigh; tasks that end up in reference cycles (the catch scene's
+Compare replays, the previous scene after a scene change) would wait for a full collection,
+which Python runs rarely, and a long session's resident memory would climb to gigabytes.
+The server therefore freezes the long-lived objects once a scene is shown (`gc.freeze`:
+modules, models, the scene's handles) and collects cyclic garbage every `GC_PERIOD`; a full
+collection then visits only the young objects (µs, instead of ~0.2 s with everything, a
+stall every client felt).
 Every browser connected to the server sees the same simulation. Without a presenter token
 every browser drives it; with one, only browsers that entered the token drive (Play,
 Pause, Step, Reset, speed, scene, parameters, buttons, gizmos, mouse perturbation, Record)
@@ -22,7 +37,10 @@ from __future__ import annotations
 
 import asyncio
 import collections
+import concurrent.futures
 import dataclasses
+import functools
+import gc
 import logging
 import secrets
 import threading
@@ -53,6 +71,12 @@ MAX_CLIENTS = 64
 """Browsers served at once by default (ours: a lecture hall, twice MuJoCo's web viewer's 32)."""
 REFUSAL_DELAY = 1.0
 """s between telling a browser beyond MAX_CLIENTS that the demo is full and closing it."""
+GC_PERIOD = 1.0
+"""s between the physics loop's collections of cyclic garbage (ours: a discarded task's
+native memory comes back within a second; with the long-lived objects frozen it costs µs)."""
+LOOP_TIMEOUT = 10.0
+"""s the physics thread waits for viser's event loop to draw a frame before it gives up on
+that frame (ours: far beyond any frame; only a stopped loop takes this long)."""
 PLOT_WINDOWS = {"2 s": 2.0, "5 s": 5.0, f"{HISTORY_SECONDS:g} s": HISTORY_SECONDS}
 """The plots' time windows (ours: an impact, a throw or touch, and all the tasks keep)."""
 
@@ -90,8 +114,6 @@ class DemoServer:
         """Clients that entered the presenter token (unused without a token)."""
         self.app = DemoApp(scene, seed=seed, clock=clock)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        self.server.gui.configure_theme(control_width="medium", dark_mode=False)
-        self.server.scene.set_up_direction("+z")
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._mj_scene: ViserMujocoScene | None = None
@@ -105,13 +127,15 @@ class DemoServer:
         self._record_presses: collections.deque[viser.ClientHandle | None] = collections.deque()
         self.views: dict[int, ClientView] = {}
         self.view_leader: int | None = None
-        self._build_global_gui()
-        self.app.on_scene_loaded.append(self._show_scene)
+        self._loop_tasks: set[asyncio.Task] = set()
+        self._on_loop(self._build_global_gui)
+        self.app.on_scene_loaded.append(self._scene_loaded)
         self.app.on_error.append(lambda message: self._notify(None, "Simulation", message))
-        self._show_scene(self.app.scene, self.app.task)
+        self._on_loop(lambda: self._show_scene(self.app.scene, self.app.task))
+        self._freeze_long_lived()
 
         @self.server.on_client_disconnect
-        def _(client: viser.ClientHandle) -> None:
+        async def _(client: viser.ClientHandle) -> None:
             # A client that leaves mid-drag must not leave its spring behind.
             self.app.submit(cmd.Release(client_id=client.client_id))
             self.views.pop(client.client_id, None)
@@ -120,7 +144,7 @@ class DemoServer:
                 self.view_leader = None
 
         @self.server.on_client_connect
-        def _(client: viser.ClientHandle) -> None:
+        async def _(client: viser.ClientHandle) -> None:
             if len(self.views) >= self.max_clients:
                 self._refuse_connection(client)
                 return
@@ -133,6 +157,48 @@ class DemoServer:
     @property
     def task(self) -> Task:
         return self.app.task
+
+    # -- threads and memory ---------------------------------------------------------------
+    def _on_loop(self, draw: Callable[[], object]) -> object:
+        """Run ``draw`` on viser's event loop and wait for its result (at once when called
+        on the loop): the one way this server writes to viser."""
+        loop = self.server.get_event_loop()
+        try:
+            on_loop = asyncio.get_running_loop() is loop
+        except RuntimeError:  # no loop runs in this thread
+            on_loop = False
+        if on_loop:
+            return draw()
+        done: concurrent.futures.Future = concurrent.futures.Future()
+
+        def run() -> None:
+            if done.set_running_or_notify_cancel():
+                try:
+                    done.set_result(draw())
+                except BaseException as error:  # handed to the waiting thread
+                    done.set_exception(error)
+
+        loop.call_soon_threadsafe(run)
+        try:
+            return done.result(timeout=LOOP_TIMEOUT)
+        except concurrent.futures.TimeoutError:
+            done.cancel()
+            raise
+
+    def _spawn(self, coroutine) -> None:
+        """A task on the event loop, kept referenced until it ends (asyncio keeps only a
+        weak reference)."""
+        task = asyncio.get_running_loop().create_task(coroutine)
+        self._loop_tasks.add(task)
+        task.add_done_callback(self._loop_tasks.discard)
+
+    @staticmethod
+    def _freeze_long_lived() -> None:
+        """Collect, then move every object alive now out of the collector's sight (the
+        previous scene's frozen objects are handed back first, so they can be freed)."""
+        gc.unfreeze()
+        gc.collect()
+        gc.freeze()
 
     # -- who drives ------------------------------------------------------------------------
     def may_drive(self, client_id: int | None) -> bool:
@@ -147,16 +213,14 @@ class DemoServer:
         )
         # viser has no public call to drop one client: close its websocket (private API),
         # a moment later so that the message reaches the browser first.
-        infra = self.server._websock_server
-        connection = infra._live_connections.get(client.client_id)
-        loop = infra._background_event_loop
-        if connection is not None and loop is not None:
+        connection = self.server._websock_server._live_connections.get(client.client_id)
+        if connection is not None:
 
             async def close_later() -> None:
                 await asyncio.sleep(REFUSAL_DELAY)
                 await connection.close(1013, "the demo is full")
 
-            asyncio.run_coroutine_threadsafe(close_later(), loop)
+            self._spawn(close_later())
 
     def _enter_token(self, client: viser.ClientHandle, text: str) -> None:
         assert self.presenter_token is not None
@@ -183,12 +247,19 @@ class DemoServer:
         return True
 
     def _notify(self, client: viser.ClientHandle | None, title: str, body: str) -> None:
-        targets = [client] if client is not None else list(self.server.get_clients().values())
-        for target in targets:
-            target.add_notification(title, body, color="red", auto_close_seconds=6.0)
+        """Tell one client (or every client: ``None``); safe from any thread."""
+
+        def show() -> None:
+            targets = [client] if client is not None else self.server.get_clients().values()
+            for target in list(targets):
+                target.add_notification(title, body, color="red", auto_close_seconds=6.0)
+
+        self._on_loop(show)
 
     def _build_global_gui(self) -> None:
         gui = self.server.gui
+        gui.configure_theme(control_width="medium", dark_mode=False)
+        self.server.scene.set_up_direction("+z")
         gui.add_markdown("**compliant-ds** — compliant control with dynamical systems")
         with gui.add_folder("Simulation"):
             self.play_button = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
@@ -207,7 +278,7 @@ class DemoServer:
             self.plot_window = gui.add_dropdown("Plot window", tuple(PLOT_WINDOWS))
 
         @self.record_button.on_click
-        def _(event: viser.GuiEvent) -> None:
+        async def _(event: viser.GuiEvent) -> None:
             if self.may_drive(event.client_id):
                 self._record_presses.append(event.client)
             else:
@@ -219,35 +290,41 @@ class DemoServer:
             )
             self.scene_text = gui.add_markdown(self.app.scene.description)
 
-        self.play_button.on_click(lambda e: self._submit(e, cmd.Play))
-        pause.on_click(lambda e: self._submit(e, cmd.Pause))
+        self._on_click(self.play_button, lambda: cmd.Play())
+        self._on_click(pause, lambda: cmd.Pause())
         self.step_seconds = STEP_SIZES[self.step_size.value]
         self.plot_seconds = PLOT_WINDOWS[self.plot_window.value]
         self._choose_from(self.step_size, STEP_SIZES, "step_seconds")
         self._choose_from(self.plot_window, PLOT_WINDOWS, "plot_seconds")
-        self.step_button.on_click(lambda e: self._submit(e, lambda: cmd.Step(self.step_seconds)))
-        self.reset_button.on_click(lambda e: self._submit(e, cmd.Reset))
+        self._on_click(self.step_button, lambda: cmd.Step(self.step_seconds))
+        self._on_click(self.reset_button, lambda: cmd.Reset())
 
         @self.speed.on_update
-        def _(event: viser.GuiEvent) -> None:
+        async def _(event: viser.GuiEvent) -> None:
             if event.client is None:  # our own restore below
                 return
             if not self._submit(event, lambda: cmd.SetSpeed(self.speed.value)):
                 self.speed.value = self.app.runtime.speed
 
         @self.scene_selector.on_update
-        def _(event: viser.GuiEvent) -> None:
+        async def _(event: viser.GuiEvent) -> None:
             if event.client is None or self.scene_selector.value == self.app.scene.name:
                 return
             if not self._submit(event, lambda: cmd.LoadScene(self.scene_selector.value)):
                 self.scene_selector.value = self.app.scene.name
+
+    def _on_click(self, button: viser.GuiButtonHandle, make_command) -> None:
+        async def clicked(event: viser.GuiEvent) -> None:
+            self._submit(event, make_command)
+
+        button.on_click(clicked)
 
     def _choose_from(self, dropdown, choices: dict[str, float], attribute: str) -> None:
         """A shared dropdown of ``choices``: a value that is not one of them is refused (the
         sender is told) and the dropdown shows the value in force again."""
 
         @dropdown.on_update
-        def _(event: viser.GuiEvent) -> None:
+        async def _(event: viser.GuiEvent) -> None:
             if event.client is None:
                 return
             current = next(k for k, v in choices.items() if v == getattr(self, attribute))
@@ -272,17 +349,17 @@ class DemoServer:
         if token is not None:
 
             @token.on_update
-            def _(event: viser.GuiEvent) -> None:
+            async def _(event: viser.GuiEvent) -> None:
                 if event.client is not None:
                     self._enter_token(client, token.value)
 
         @camera.on_update
-        def _(event: viser.GuiEvent) -> None:
+        async def _(event: viser.GuiEvent) -> None:
             if event.client is not None:
                 self._apply_camera(client, self.task.camera_presets().get(camera.value))
 
         @share.on_click
-        def _(event: viser.GuiEvent) -> None:
+        async def _(event: viser.GuiEvent) -> None:
             if not self.may_drive(client.client_id):
                 self._notify(client, "Watching", "Only the presenter leads the view.")
                 return
@@ -290,7 +367,7 @@ class DemoServer:
             self._notify_view_followers(client.camera)
 
         @client.camera.on_update
-        def _(leader_camera: viser.CameraHandle) -> None:
+        async def _(leader_camera: viser.CameraHandle) -> None:
             if self.view_leader == client.client_id:
                 self._notify_view_followers(leader_camera)
 
@@ -310,11 +387,15 @@ class DemoServer:
             client.camera.look_at = preset.look_at
 
     # -- the scene in the browser ------------------------------------------------------------
-    def _show_scene(self, scene: Scene, task: Task) -> None:
-        """(Re)build the 3-D scene, the scene's panel and every client's camera presets;
-        runs on the physics thread."""
+    def _scene_loaded(self, scene: Scene, task: Task) -> None:
+        """A new scene's task (on the physics thread, which owns the recorder's GL context)."""
         if self.recorder is not None:  # the recording belongs to the old scene's model
             self._finish_recording()
+        self._on_loop(lambda: self._show_scene(scene, task))
+        self._freeze_long_lived()
+
+    def _show_scene(self, scene: Scene, task: Task) -> None:
+        """(Re)build the 3-D scene, the scene's panel and every client's camera presets."""
         with self.server.atomic():
             self.server.scene.reset()
             if self.panel is not None:
@@ -393,7 +474,7 @@ class DemoServer:
     # -- the physics loop --------------------------------------------------------------------
     def _loop(self) -> None:
         clock = self.app.clock
-        next_render = next_plot = next_readout = clock()
+        next_render = next_plot = next_readout = next_collect = clock()
         while not self._stop.is_set():
             try:
                 self.app.tick()  # failed commands and faults reach the clients via on_error
@@ -402,20 +483,32 @@ class DemoServer:
                 log.exception("physics loop error; resetting the scene")
                 self.app.reset()
             now = clock()
-            try:  # a frame that fails to draw is skipped: the simulation is not touched
-                if now >= next_render:
-                    next_render = now + 1.0 / RENDER_HZ
-                    self._render()
-                if now >= next_plot:
-                    next_plot = now + 1.0 / PLOT_HZ
-                    assert self.panel is not None
-                    self.panel.update_plots(self.task, self.plot_seconds)
-                if now >= next_readout:
-                    next_readout = now + 1.0 / READOUT_HZ
-                    self._update_readout()
-            except Exception:
-                log.exception("drawing failed; the frame is skipped")
+            render, plot, readout = now >= next_render, now >= next_plot, now >= next_readout
+            if render:
+                next_render = now + 1.0 / RENDER_HZ
+            if plot:
+                next_plot = now + 1.0 / PLOT_HZ
+            if readout:
+                next_readout = now + 1.0 / READOUT_HZ
+            if render or plot or readout:
+                try:  # a frame that fails to draw is skipped: the simulation is not touched
+                    self._on_loop(functools.partial(self._draw, render, plot, readout))
+                except Exception:
+                    log.exception("drawing failed; the frame is skipped")
+            if now >= next_collect:
+                next_collect = now + GC_PERIOD
+                gc.collect()
             time.sleep(min(self.app.runtime.time_to_next_step(), 0.005))
+
+    def _draw(self, render: bool, plot: bool, readout: bool) -> None:
+        """One frame's viser updates (on the event loop, the simulation waiting)."""
+        if render:
+            self._render()
+        if plot:
+            assert self.panel is not None
+            self.panel.update_plots(self.task, self.plot_seconds)
+        if readout:
+            self._update_readout()
 
     # -- the Record button --------------------------------------------------------------------
     def _handle_recording(self) -> None:
@@ -424,8 +517,7 @@ class DemoServer:
             if self.recorder is None:
                 self.recorder = LiveRecorder(self.task)
                 self._recording_client = client
-                self.record_button.label = "Stop recording"
-                self.record_status.content = "Recording… press again to stop and download."
+                self._on_loop(self._show_recording_started)
             else:
                 self._finish_recording()
         if self.recorder is not None:
@@ -433,17 +525,26 @@ class DemoServer:
             if self.recorder.full:
                 self._finish_recording()
 
+    def _show_recording_started(self) -> None:
+        self.record_button.label = "Stop recording"
+        self.record_status.content = "Recording… press again to stop and download."
+
     def _finish_recording(self) -> None:
+        """Encode on the physics thread (it owns the GL context); show and send on the loop."""
         recorder, client = self.recorder, self._recording_client
         assert recorder is not None
         self.last_recording = recorder.finish()
         self.recorder = self._recording_client = None
-        self.record_button.label = "Record"
         seconds = len(recorder.frames) / recorder.params.fps
-        self.record_status.content = f"Last recording: {seconds:.1f} s."
-        if self.last_recording and client is not None:
-            name = f"compliant-ds-{self.app.scene.name}-{time.strftime('%Y%m%d-%H%M%S')}.mp4"
-            client.send_file_download(name, self.last_recording)
+        name = f"compliant-ds-{self.app.scene.name}-{time.strftime('%Y%m%d-%H%M%S')}.mp4"
+
+        def show() -> None:
+            self.record_button.label = "Record"
+            self.record_status.content = f"Last recording: {seconds:.1f} s."
+            if self.last_recording and client is not None:
+                client.send_file_download(name, self.last_recording)
+
+        self._on_loop(show)
 
     def start(self) -> DemoServer:
         self._thread = threading.Thread(target=self._loop, name="physics", daemon=True)
@@ -455,6 +556,7 @@ class DemoServer:
         if self._thread is not None:
             self._thread.join(timeout=5.0)
         self.server.stop()
+        gc.unfreeze()  # this server's objects may be freed again
 
     def serve_forever(self) -> None:
         self.start()

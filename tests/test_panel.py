@@ -126,7 +126,8 @@ def test_a_refused_value_is_told_to_its_sender_and_the_widget_restored() -> None
 def test_omega_and_rho_from_the_robot_show_the_values_in_force_and_are_disabled() -> None:
     with serving("contact") as demo, connected(demo) as (client,):
         widgets = demo.panel.widgets
-        assert not widgets["omega"].disabled
+        client.set_gui_value(widgets["limits_from_robot"], False)  # whatever the default is
+        assert wait_for(lambda: not widgets["omega"].disabled and not widgets["rho"].disabled)
         client.set_gui_value(widgets["limits_from_robot"], True)
         assert wait_for(lambda: widgets["omega"].disabled and widgets["rho"].disabled)
         table, task = demo.app.scene.table, demo.task
