@@ -13,7 +13,7 @@ Two models of the arms, the same trials (objects, motions, marker streams, param
 The motions are drawn for each model's bases: the kinematic one uses the mirrored thesis
 set-ups (`app.dual_objects.SETUPS`), the physics one the scene's layouts
 (`app.tasks.dual.layout_bases`). Both score the palm sites against the hands' goals
-(`app.dual_objects.hand_goals`: the reaching points moved out by the palm's standoff).
+(`app.dual_objects.hand_goals`: the palm's centre on the reaching point).
 
 Scenarios and metrics:
 - box (§4.6.1.2): carried in at 0.25 / 1.25 / 3.75 m/s; success when both hands are within

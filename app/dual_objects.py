@@ -20,12 +20,15 @@ reaching point; the thesis tracked the feasible reaching points with OptiTrack a
   collide (that study assumed the end-effectors perfectly tracked).
 
 Hands and reaching points. A marker sits on the object's surface; the hand's point (the
-palm site, `app.robot_models.PALM_SITE_HEIGHT` above the palm) cannot go there without
-the palm passing into the object. Each reaching point therefore has an approach direction
-(the outward normal n of the surface it lies on: "the reaching orientation for each robot
-is specified [...] with respect to the orientation of the hands", §4.6.2.2) and the hand's
-goal is the marker moved out along n by the object's ``standoff`` (the site's height above
-a palm lying flat on the surface), with the palm normal along -n (`hand_goals`). The
+palm site, `app.robot_models.PALM_SITE_HEIGHT` above the palm: the centre of a small ball
+held on it) lies inside an object whose surface the open hand touches, by that height less
+the rise of the open hand's slightly curled fingers above the palm (`open_hand_rise`,
+measured on the hand's model: the fingertips touch a flat face first). Each reaching
+point therefore has an approach direction (the outward normal n of the surface it lies
+on: "the reaching orientation for each robot is specified [...] with respect to the
+orientation of the hands", §4.6.2.2) and the hand's goal is the marker moved in along -n
+by the object's ``site_depth``, with the palm normal along -n (`hand_goals`): a site at its
+goal means the open hand resting on the surface with the palm centred on the point. The
 object's frame comes from the measured markers (their line is the object's y axis for every
 object here; the vertical completes it), so no more is measured than the markers.
 
@@ -52,13 +55,39 @@ import mujoco
 import numpy as np
 
 from app.perception import MotionCapture, MotionCaptureParams
-from app.robot_models import PALM_SITE_HEIGHT
+from app.robot import hand_joint_targets
+from app.robot_models import PALM_SITE_HEIGHT, PALM_SURFACE, hand_mjcf
 from app.thrown_objects import ballistic_throw
 from controllers.trajectory_prediction import GRAVITY
 
 MIRROR_X = np.array([-1.0, 1.0, 1.0])
-PALM_STANDOFF = PALM_SITE_HEIGHT
-"""m: a palm lying flat on a surface holds its site this far out (`app.robot_models`)."""
+
+
+def open_hand_rise() -> float:
+    """m: how far the open hand rises above its palm surface: the highest point of its
+    fingers at `app.robot.hand_joint_targets` (0), measured on the hand's own model
+    (`app.robot_models.hand_mjcf`, palm surface at z = PALM_SURFACE, normal +z)."""
+    model = mujoco.MjModel.from_xml_string(hand_mjcf())
+    data = mujoco.MjData(model)
+    targets = hand_joint_targets(0.0)
+    for joint in range(model.njnt):  # finger i's proximal, distal: as the targets
+        data.qpos[model.jnt_qposadr[joint]] = targets[joint]
+    mujoco.mj_kinematics(model, data)
+    top = -np.inf
+    for g in range(model.ngeom):
+        if model.geom_bodyid[g] == model.body("palm").id:
+            continue
+        radius, centre = model.geom_size[g][0], data.geom_xpos[g]
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            axis = data.geom_xmat[g].reshape(3, 3)[:, 2] * model.geom_size[g][1]
+            top = max(top, centre[2] + abs(axis[2]) + radius)
+        else:
+            top = max(top, centre[2] + radius)
+    return float(top - PALM_SURFACE)
+
+
+PALM_SITE_DEPTH = PALM_SITE_HEIGHT - open_hand_rise()
+"""m: an open hand resting on a flat surface has its palm site this far inside it."""
 _SIDE_OUT = ((0.0, -1.0, 0.0), (0.0, 1.0, 0.0))  # the two side faces' outward normals
 _NEAR_OUT = (-1.0, 0.0, 0.0)  # the face turned to the arms (objects come from +x)
 
@@ -77,7 +106,7 @@ class DualObject:
     mass: float  # kg
     reaching_points: tuple[tuple[float, float, float], ...]  # local (m), one per arm
     approach: tuple[tuple[float, float, float], ...]  # local outward unit normal at each point
-    standoff: float  # m from a reaching point out to the palm site when the palm touches
+    site_depth: float  # m from a reaching point in to the palm site when the palm touches
     rgba: tuple[float, float, float, float]
     collides: bool = True
 
@@ -92,7 +121,7 @@ class DualObject:
     def hand_points(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
         """World goals of the palm sites at a pose (the true ones, for scoring): (N, 3)."""
         normals = np.asarray(self.approach) @ np.asarray(rotation).T
-        return self.points(position, rotation) + self.standoff * normals
+        return self.points(position, rotation) - self.site_depth * normals
 
 
 OBJECTS: dict[str, DualObject] = {
@@ -100,7 +129,7 @@ OBJECTS: dict[str, DualObject] = {
     for o in (
         # mass (ours): a cardboard box with some content; the thesis gives none.
         DualObject("box", "box 60 × 60 × 40 cm", "box", (0.3, 0.3, 0.2), 2.0,
-                   ((0.0, -0.3, 0.0), (0.0, 0.3, 0.0)), _SIDE_OUT, PALM_STANDOFF,
+                   ((0.0, -0.3, 0.0), (0.0, 0.3, 0.0)), _SIDE_OUT, PALM_SITE_DEPTH,
                    (0.75, 0.6, 0.4, 1.0)),
         # mass (ours): a 1.5 m aluminium tube of 1 cm, about 0.15 kg. The palm site on the
         # rod's axis leaves the palm 2.5 cm from its surface, inside the closing fingers.
@@ -108,13 +137,13 @@ OBJECTS: dict[str, DualObject] = {
                    ((0.0, -0.55, 0.0), (0.0, 0.55, 0.0)), (_NEAR_OUT, _NEAR_OUT), 0.0,
                    (0.85, 0.2, 0.2, 1.0)),
         DualObject("bumper", "bumper (2.2 kg, plastic)", "box", (0.12, 0.7, 0.15), 2.2,
-                   ((0.0, -0.7, 0.0), (0.0, 0.7, 0.0)), _SIDE_OUT, PALM_STANDOFF,
+                   ((0.0, -0.7, 0.0), (0.0, 0.7, 0.0)), _SIDE_OUT, PALM_SITE_DEPTH,
                    (0.2, 0.2, 0.22, 1.0)),
         DualObject("front_panel", "front panel (2.9 kg, metal)", "box", (0.03, 0.55, 0.3), 2.9,
-                   ((0.0, -0.55, 0.0), (0.0, 0.55, 0.0)), _SIDE_OUT, PALM_STANDOFF,
+                   ((0.0, -0.55, 0.0), (0.0, 0.55, 0.0)), _SIDE_OUT, PALM_SITE_DEPTH,
                    (0.7, 0.72, 0.75, 1.0)),
         DualObject("fender", "fender (2.4 kg, metal)", "box", (0.1, 0.5, 0.25), 2.4,
-                   ((0.0, -0.5, 0.0), (0.0, 0.5, 0.0)), _SIDE_OUT, PALM_STANDOFF,
+                   ((0.0, -0.5, 0.0), (0.0, 0.5, 0.0)), _SIDE_OUT, PALM_SITE_DEPTH,
                    (0.55, 0.6, 0.68, 1.0)),
         # mass (ours): a light inflatable ball; it never touches anything.
         DualObject("ball", "ball Ø 1.2 m", "sphere", (0.6,), 0.5,
@@ -201,10 +230,10 @@ def marker_frame(markers: np.ndarray) -> np.ndarray:
 
 
 def hand_goals(obj: DualObject, markers: np.ndarray) -> HandGoals:
-    """The hands' goals from measured markers: each marker moved out along its approach
-    normal by the standoff, the palm facing back along it (see the module docstring)."""
+    """The hands' goals from measured markers: each marker moved in against its approach
+    normal by the site depth, the palm facing into the object (module docstring)."""
     normals = np.asarray(obj.approach) @ marker_frame(markers).T
-    return HandGoals(np.asarray(markers, dtype=float) + obj.standoff * normals, -normals)
+    return HandGoals(np.asarray(markers, dtype=float) - obj.site_depth * normals, -normals)
 
 
 # -- set-ups ---------------------------------------------------------------------------------

@@ -10,7 +10,7 @@ the velocity comes from that stream, never from the gizmo.
 
 Each 500 Hz step: both arms' measured end-effector motion and the latest marker
 measurement, turned into the hands' goals (`app.dual_objects.hand_goals`: each marker moved
-out along its surface normal by the palm's standoff), go to
+in along its surface normal by the palm site's depth: the palm's centre on the point), go to
 `app.dual_coordination.DualCoordinator` (joint workspace, prediction, τ, γ, the virtual
 object coupled to the measured arms, both dual-behaviour DS), which returns each hand's
 desired motion; the hands track it (ξ̇^R = ξ̇_d + k_p(ξ_d − ξ)) through one centralized
@@ -19,8 +19,11 @@ turns from its own (home) direction towards the normal of its reaching point as 
 (§4.6.2.2: "the reaching orientation for each robot is specified [...] with respect to the
 orientation of the hands"), so it meets the surface flat instead of edge- or finger-first.
 
-Grasp (§4.6.1.2, §4.6.2.2): a hand closes once it is within ``grasp_distance`` of its goal
-(2 cm for the box and rod, 1 cm for the handover). Once both hands are closed the robots
+Grasp (§4.6.1.2, §4.6.2.2): both hands close together once both are within
+``grasp_distance`` of their goals ("once the end-effectors are less than 2 cm away from the
+feasible reaching points, finger closures of the hands are triggered"; 1 cm for the
+handover; measured: closing each hand on its own as it arrives pushed it off the face, so
+the two were never within 2 cm at once). Then the robots
 stop ("the robots are stopped if the object is not moving or the fingers are closed",
 Fig. 4.10): the arms hold their posture, the hands stay closed, and the operator lets go
 of the object, which stays where it was grasped (ours: a mocap body, so its weight in the
@@ -82,6 +85,9 @@ HANDOVER_GRASP_DISTANCE = 0.01
 """m: the handover's trigger and success tolerance (§4.6.2.2)."""
 TRACKING_GAIN = 30.0
 """k_p (1/s) of the hands' tracking of their desired state (ours: as the contact task's)."""
+APPROACH_MAX = 0.1
+"""m: the largest approach offset (ours: a hand more than 10 cm off its normal line is still
+far from the object; see `approach_goals`)."""
 ORIENTATION_GAIN = 10.0
 """k_R (1/s) turning a palm normal towards its goal (ours: a 0.1 s time constant, a third
 of the position's, so the hand turns while it travels and the position leads)."""
@@ -120,6 +126,23 @@ def layout_collision_source(setup: str) -> CollisionSource:
     if setup in LEARNED_LAYOUT_SETUPS:
         return default_collision_source()
     return "exact"
+
+
+def approach_goals(
+    goals: np.ndarray, normals: np.ndarray, hands: np.ndarray, assignment: list[int]
+) -> np.ndarray:
+    """Each goal moved out along its surface's outward normal by its hand's distance from the
+    normal line through it (at most APPROACH_MAX): the palm arrives along the normal, inside
+    a 45° cone, as a hand laid on a face (ours: a hand that lands off its point stays there,
+    held by friction — measured: 3-4 cm off on the box at 0.25 m/s — so it must not land
+    until it is in line). The offset vanishes as the hand comes into line."""
+    moved = np.array(goals, dtype=float)
+    for arm, point in enumerate(assignment):
+        error = hands[arm] - goals[point]
+        along = float(error @ normals[point])
+        off_line = float(np.linalg.norm(error - along * normals[point]))
+        moved[point] += min(off_line, APPROACH_MAX) * normals[point]
+    return moved
 
 
 @dataclasses.dataclass(frozen=True)
@@ -220,6 +243,8 @@ class DualTask(Task):
             self.coordinator.reset(self._hands(), self.coordinator.own_targets)
         self.grasped, self.grasp_time = False, None
         self.closed = [False, False]
+        for arm in self.sim.arms:
+            arm.set_hand_closure(0.0)
         self.palm_normals = None
 
     def start_motion(self, name: str, motion: Motion, thrown: bool) -> None:
@@ -298,7 +323,9 @@ class DualTask(Task):
         if measurement is not None:
             seen = hand_goals(obj, measurement.markers)
             self.palm_normals = seen.palm_normals
-            measurement = MarkerMeasurement(measurement.time, seen.points)
+            points = approach_goals(seen.points, -seen.palm_normals, self._hands(),
+                                    self._assignment())  # fmt: skip
+            measurement = MarkerMeasurement(measurement.time, points)
         arms = [measured_motion(arm) for arm in sim.arms]
         commands = self.coordinator.step(t, dt, arms, measurement)
         turns = self._palm_turns()
@@ -311,13 +338,10 @@ class DualTask(Task):
             self.command_joint_velocities(index, step.qdot[7 * index : 7 * index + 7])
         self.ik_telemetry = step.telemetry
         gaps = self._record(t, goals)
-        limit = self.params.grasp_distance
-        for index, arm in enumerate(sim.arms):
-            self.closed[index] = bool(gaps[index] < limit) or (
-                self.closed[index] and gaps[index] < 2 * limit
-            )  # closes at the limit, opens again beyond twice it (ours: no chattering)
-            arm.set_hand_closure(1.0 if self.closed[index] else 0.0)
-        if all(self.closed):
+        if float(gaps.max()) < self.params.grasp_distance:  # both end-effectors (§4.6.1.2)
+            for arm in sim.arms:
+                arm.set_hand_closure(1.0)
+            self.closed = [True, True]
             self.grasped, self.grasp_time = True, t
             self.object_pose = Pose(pose.position, pose.rotation, np.zeros(3))
             self.motion = None  # the operator lets go: the object stays where it was grasped
