@@ -83,11 +83,12 @@ def build_parser() -> argparse.ArgumentParser:
             "sweep",
             "load",
             "dual",
+            "record",
         ],
     )
     bench.add_argument("--json", type=_output_path, help="write the figures to this JSON file")
     bench.add_argument(
-        "--repeats", type=_positive_int, default=5, help="ik, catch, contact, reach: passes"
+        "--repeats", type=_positive_int, default=5, help="ik, catch, contact, reach, record: passes"
     )
     bench.add_argument(
         "--order", choices=["1", "2", "both"], default="both", help="lasa: which learner"
@@ -401,7 +402,7 @@ def _write_json(path: Path | None, figures: dict) -> None:
 
 def _bench_arguments(args: argparse.Namespace) -> dict:
     """The keyword arguments of the benchmark ``args.what`` from the command line."""
-    if args.what in ("ik", "contact", "reach"):
+    if args.what in ("ik", "contact", "reach", "record"):
         return {"repeats": args.repeats}
     if args.what == "catch":
         return {"n_throws": args.throws, "repeats": args.repeats}

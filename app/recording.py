@@ -10,7 +10,8 @@ name next to the target and renamed at the end, so a failed or interrupted recor
 leaves nothing half-written behind.
 
 Defaults favour speed: no shadows, no reflections, no multisampling (about 160 frames per
-second at 640x480 on a laptop CPU); ``shadows=True`` turns them back on.
+second at 640x480 on a laptop CPU); ``shadows=True`` turns them back on. x264 runs with the
+``veryfast`` preset (`X264_PRESET`).
 """
 
 from __future__ import annotations
@@ -142,31 +143,84 @@ def camera_from_preset(preset: CameraPreset) -> mujoco.MjvCamera:
 
 
 class FrameRenderer:
-    """Offscreen frames of a scene's simulation."""
+    """Offscreen frames of a scene's simulation, from one camera preset.
+
+    The sky is drawn once: a recording's camera does not move, so the skybox behind the
+    scene is the same image in every frame. Each frame is drawn without it, and the pixels
+    nothing covers (depth at the far plane) are filled from that image: the same pixels as
+    drawing the skybox every frame (a test), for about a third less rendering time with
+    OSMesa. With reflections (``shadows=True``) the floor mirrors the sky, so the skybox is
+    drawn every frame. The image is drawn again if `camera` is changed.
+    """
 
     def __init__(self, task: Task, params: RecordingParams) -> None:
         model = task.sim.model
         model.vis.quality.offsamples = 4 if params.shadows else 0
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, params.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, params.height)
-        self.task = task
-        self.shadows = params.shadows
-        self.renderer = mujoco.Renderer(model, params.height, params.width)
         presets = task.camera_presets()
         if params.camera not in presets:
             raise ValueError(f"unknown camera {params.camera!r}; choose one of {sorted(presets)}")
         self.camera = camera_from_preset(presets[params.camera])
+        self.task = task
+        self.shadows = params.shadows
+        self._gl: Any = mujoco.GLContext(params.width, params.height)
+        self._gl.make_current()
+        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self._context.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR  # far plane: 0
+        self._scene = mujoco.MjvScene(model, maxgeom=10_000)
+        self._option = mujoco.MjvOption()
+        self._rect = mujoco.MjrRect(0, 0, params.width, params.height)
+        self._rgb = np.empty((params.height, params.width, 3), np.uint8)
+        self._depth = np.empty((params.height, params.width), np.float32)
+        self._sky: np.ndarray | None = None  # the skybox alone, top row first
+        self._sky_view: tuple | None = None  # the camera it was drawn from
 
     def render(self, data: mujoco.MjData | None = None) -> np.ndarray:
         """A frame of ``data`` (a snapshot of the task's simulation), or of the live data."""
-        self.renderer.update_scene(self.task.sim.data if data is None else data, self.camera)
-        flags = self.renderer.scene.flags
+        data = self.task.sim.data if data is None else data
+        self._gl.make_current()  # the thread that renders may change (the live recorder)
+        if self.shadows:
+            self._draw(data, skybox=True)
+            mujoco.mjr_readPixels(self._rgb, None, self._rect, self._context)
+            return self._rgb[::-1].copy()  # OpenGL's rows run bottom-up
+        view = (*self.camera.lookat, self.camera.distance, self.camera.azimuth,
+                self.camera.elevation)  # fmt: skip
+        if self._sky is None or view != self._sky_view:
+            self._sky, self._sky_view = self._draw_sky(data), view
+        self._draw(data, skybox=False)
+        mujoco.mjr_readPixels(self._rgb, self._depth, self._rect, self._context)
+        frame = self._rgb[::-1].copy()  # OpenGL's rows run bottom-up
+        np.copyto(frame, self._sky, where=(self._depth <= 0.0)[::-1, :, None])  # uncovered
+        return frame
+
+    def _update(self, data: mujoco.MjData, skybox: bool) -> None:
+        mujoco.mjv_updateScene(self.task.sim.model, data, self._option, None, self.camera,
+                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)  # fmt: skip
+        flags = self._scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = self.shadows
-        return self.renderer.render()
+        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = skybox
+
+    def _draw(self, data: mujoco.MjData, skybox: bool) -> None:
+        self._update(data, skybox)
+        mujoco.mjr_render(self._rect, self._scene, self._context)
+
+    def _draw_sky(self, data: mujoco.MjData) -> np.ndarray:
+        self._update(data, skybox=True)
+        self._scene.ngeom = 0  # the sky alone
+        mujoco.mjr_render(self._rect, self._scene, self._context)
+        mujoco.mjr_readPixels(self._rgb, None, self._rect, self._context)
+        return self._rgb[::-1].copy()
 
     def close(self) -> None:
-        self.renderer.close()
+        if self._gl is None:
+            return
+        self._gl.make_current()
+        self._context.free()
+        self._gl.free()
+        self._gl = None
 
 
 def _check_output(out: Path) -> Path:
@@ -181,6 +235,12 @@ def _check_output(out: Path) -> Path:
     return out
 
 
+X264_PRESET = "veryfast"
+"""x264's speed preset (ours): at the same constant quality (CRF 15) it encodes 640x480 about
+1.5x as fast as the default "medium" (measured here, 215 against 140 frames/s) for a somewhat
+larger file; on two cores the encoder shares the CPU with the simulation and the renderer."""
+
+
 def write_mp4(frames, out: Path, fps: int, n_frames: int | None = None) -> Path:
     """Encode frames (an iterable of HxWx3 uint8) to ``out`` atomically."""
     out = _check_output(out)
@@ -190,6 +250,7 @@ def write_mp4(frames, out: Path, fps: int, n_frames: int | None = None) -> Path:
         writer = imageio.get_writer(
             tmp_name, fps=fps, codec="libx264", quality=7, macro_block_size=1,
             ffmpeg_log_level="error", pixelformat="yuv420p",
+            output_params=["-preset", X264_PRESET],
         )  # fmt: skip
         try:
             for frame in tqdm(frames, total=n_frames, desc=f"recording {out.name}", unit="frame"):
@@ -225,6 +286,9 @@ class RecordingStats(NamedTuple):
     """Wall time of the whole run: simulation, rendering and encoding."""
     render_seconds: float
     """Wall time spent rendering alone (scene update and offscreen render)."""
+    simulation_seconds: float = 0.0
+    """Wall time the simulating thread spent stepping and copying snapshots (while the
+    renderer and the encoder ran beside it)."""
 
     @property
     def fps(self) -> float:
@@ -233,6 +297,10 @@ class RecordingStats(NamedTuple):
     @property
     def render_fps(self) -> float:
         return self.frames / self.render_seconds if self.render_seconds > 0 else math.inf
+
+    @property
+    def simulation_fps(self) -> float:
+        return self.frames / self.simulation_seconds if self.simulation_seconds > 0 else math.inf
 
 
 PIPELINE_DEPTH = 4
@@ -282,7 +350,9 @@ def record(
         simulation.stop.set()
         simulation.join()
         renderer.close()
-    stats = RecordingStats(params.n_frames, time.perf_counter() - start, render_seconds)
+    stats = RecordingStats(
+        params.n_frames, time.perf_counter() - start, render_seconds, simulation.seconds
+    )
     if still is not None and last_frame is not None:
         imageio.imwrite(still, last_frame)
     return path, stats
@@ -301,15 +371,21 @@ class _SimulationThread(threading.Thread):
         self._ready: queue.Queue[mujoco.MjData | None] = queue.Queue()
         self.stop = threading.Event()
         self.error: BaseException | None = None
+        self.seconds = 0.0
+        """Wall time spent stepping and copying (not waiting for a free snapshot)."""
 
     def run(self) -> None:
         try:
             for i in range(self.params.n_frames):
+                start = time.perf_counter()
                 self.player.advance_to(i / self.params.fps)
+                self.seconds += time.perf_counter() - start
                 snapshot = self._free_snapshot()
                 if snapshot is None:  # the consumer stopped
                     return
+                start = time.perf_counter()
                 mujoco.mj_copyData(snapshot, self.model, self.player.task.sim.data)
+                self.seconds += time.perf_counter() - start
                 self._ready.put(snapshot)
         except BaseException as error:  # raised again on the consumer's thread
             self.error = error

@@ -5,11 +5,12 @@ from __future__ import annotations
 import json
 
 import imageio.v2 as imageio
+import mujoco
 import numpy as np
 import pytest
 
 from app.cli import main
-from app.recording import RecordingParams, ScriptPlayer, parse_script, record
+from app.recording import FrameRenderer, RecordingParams, ScriptPlayer, parse_script, record
 from app.scenes import SCENES
 
 
@@ -120,3 +121,28 @@ def test_an_action_failing_on_the_simulation_thread_fails_the_recording(tmp_path
     with pytest.raises(ValueError, match=r"inside the robot|away from the hand"):
         record("catch", params, tmp_path / "c.mp4", script)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("scene", ["catch", "contact"])
+def test_the_sky_drawn_once_gives_the_pixels_of_the_skybox_drawn_every_frame(scene) -> None:
+    task = SCENES[scene].create(seed=0)
+    renderer = FrameRenderer(task, RecordingParams(seconds=1, width=320, height=240))
+    reference = mujoco.Renderer(task.sim.model, 240, 320)
+    try:
+        for turn in (0.0, 0.0, 40.0):  # the sky kept, then drawn again for a moved camera
+            renderer.camera.azimuth += turn
+            for _ in range(100):
+                task.sim.step()
+            frame = renderer.render()
+            reference.update_scene(task.sim.data, renderer.camera)
+            reference.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+            reference.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+            reference.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = True  # flags persist
+            expected = reference.render()
+            np.testing.assert_array_equal(frame, expected)
+            reference.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
+            sky = np.any(reference.render() != expected, axis=-1).mean()
+            assert 0.05 < sky < 0.95, "the view should show both sky and scene"
+    finally:
+        renderer.close()
+        reference.close()
