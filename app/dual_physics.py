@@ -24,13 +24,20 @@ Measured in every run, beside success and duration:
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 
-from app.dual_objects import OBJECTS, Flight, Walk
-from app.tasks.dual import GRASP_DISTANCE, DualTask
+from app.dual_objects import OBJECTS, Flight, Walk, box_walk
+from app.tasks.dual import (
+    GRASP_DISTANCE,
+    DualSceneParams,
+    DualTask,
+    layout_bases,
+    layout_collision_source,
+)
 
 if TYPE_CHECKING:
     from app.dual_assessment import TrialSpec
@@ -81,13 +88,20 @@ class GeomRoles:
         return arm_arm, object_link
 
 
-def run_physics_trial(spec: TrialSpec, seed: int) -> dict[str, Any]:
-    """One trial of `app.dual_assessment` through the `dual` scene's physics."""
+def run_physics_trial(
+    spec: TrialSpec, seed: int, scene: DualSceneParams | None = None
+) -> dict[str, Any]:
+    """One trial of `app.dual_assessment` through the `dual` scene's physics; ``scene``:
+    the scene's parameters to start from (collision source, solver; default the scene's),
+    the trial's coordination, capture and tolerance replacing theirs."""
     task = DualTask(seed=seed, setup=spec.setup)
     grasp = spec.tolerance if spec.tolerance > 0 else GRASP_DISTANCE
     task.set_params(
         dataclasses.replace(
-            task.params, coordination=spec.params, capture=spec.capture, grasp_distance=grasp
+            scene or task.params,
+            coordination=spec.params,
+            capture=spec.capture,
+            grasp_distance=grasp,
         )
     )
     task.start_motion(spec.object, spec.motion, thrown=spec.params.motion == "thrown")
@@ -172,3 +186,25 @@ def run_physics_trial(spec: TrialSpec, seed: int) -> dict[str, Any]:
         "ik_us_median": float(np.median(solve_us)),
         "slack_share": slack_steps / max(steps, 1),
     }
+
+
+WALK_IN_SETTLE_S = 6.0
+"""s a sweep's walk-in runs beyond the walk (as `app.dual_assessment`'s box trials)."""
+
+
+def walk_in_trial(seed: int, settings: Mapping[str, object]) -> dict[str, Any]:
+    """A sweep's trial of the `dual` scene: the box walked in (§4.6.1.2) with the scene's
+    parameters and a cell's settings (its table keys → values) applied through the table."""
+    from app.dual_assessment import TrialSpec
+    from app.scenes.dual import DUAL
+    from app.trial_settings import apply_settings
+
+    scene = apply_settings(
+        DUAL.table, DualSceneParams(source=layout_collision_source("box")), settings
+    )
+    walk = box_walk(np.random.default_rng(seed), layout_bases("box"), scene.walk_speed)
+    spec = TrialSpec(
+        "box", "box", "box", walk, scene.coordination, scene.capture, scene.grasp_distance,
+        walk.duration + WALK_IN_SETTLE_S, {"speed": scene.walk_speed},
+    )  # fmt: skip
+    return run_physics_trial(spec, seed, scene)

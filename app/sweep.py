@@ -119,6 +119,13 @@ def _dual_reach_trial(seed: int, index: int, settings: Mapping[str, object]) -> 
     return run_trial(kind, seed, str(settings.get("source", default)), settings=settings)
 
 
+def _dual_trial(seed: int, index: int, settings: Mapping[str, object]) -> dict[str, Any]:
+    """One box walk-in of the `dual` scene in physics (`app.dual_physics.walk_in_trial`)."""
+    from app.dual_physics import walk_in_trial
+
+    return walk_in_trial(seed, settings)
+
+
 SCENE_TRIALS: dict[str, SceneTrial] = {
     "catch": SceneTrial(_catch_trial, (Metric("success", "success"),)),
     "contact": SceneTrial(
@@ -128,6 +135,11 @@ SCENE_TRIALS: dict[str, SceneTrial] = {
     ),
     "dual-reach": SceneTrial(
         _dual_reach_trial, (Metric("no_penetration", "penetrated", success_when=False),)
+    ),
+    "dual": SceneTrial(
+        _dual_trial,
+        (Metric("success", "success"),),
+        {"part": "the sweep's trial is the box walk-in; the car parts are `assess dual`'s"},
     ),
 }
 """The scenes a sweep can run, each with its assessment trial and its success metrics."""

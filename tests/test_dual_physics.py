@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -18,7 +19,7 @@ from app.dual_objects import (
     marker_frame,
     place_object,
 )
-from app.dual_physics import GeomRoles, run_physics_trial
+from app.dual_physics import GeomRoles, run_physics_trial, walk_in_trial
 from app.tasks.dual import APPROACH_MAX, DualTask, approach_goals, layout_bases
 
 
@@ -145,3 +146,12 @@ def test_approach_goal_moves_out_by_the_distance_off_the_normal_line(along, off,
     moved = approach_goals(goals, normals, hands, [1, 0])
     np.testing.assert_allclose(moved[1], goals[1] + min(off, APPROACH_MAX) * normals[1], atol=1e-9)
     np.testing.assert_allclose(moved[0], goals[0], atol=1e-9)  # arm 1 is in line with point 0
+
+
+def test_sweep_walk_in_applies_the_cell_through_the_scene_table() -> None:
+    """The sweep's `dual` trial: a cell's settings (table keys) reach the physics run."""
+    row = walk_in_trial(0, {"walk_speed": 3.75, "source": "exact"})
+    assert row["speed"] == 3.75 and row["collision_source"] == "exact"
+    assert row["success"] and row["penetrations"] == 0
+    with pytest.raises(ValueError, match="Walk-in speed"):
+        walk_in_trial(0, {"walk_speed": 9.0})
