@@ -8,7 +8,10 @@ import numpy as np
 import pytest
 
 from app.bench.step_cost import (
+    PHASE_SNAPSHOT_STEP,
     phase_figures,
+    phase_snapshots,
+    physics_by_phase,
     physics_step_us,
     ratio_figures,
     timed_control,
@@ -80,8 +83,27 @@ def test_bench_contact_reports_each_phase_against_physics(tmp_path) -> None:
     out = tmp_path / "contact.json"
     assert main(["bench", "contact", "--repeats", "1", "--json", str(out)]) == 0
     figures = json.loads(out.read_text())
-    physics = figures["physics_step_us_median"]
     for phase in ("approaching", "sliding", "leaving"):
+        physics = figures[f"physics_step_us_median_{phase}"]  # timed from inside the phase
         ratio = figures[f"controller_step_us_median_{phase}"] / physics
         assert figures[f"controller_over_physics_{phase}"] == pytest.approx(ratio)
     assert figures["controller_steps"] == 5000 and figures["passes"] == 1
+
+
+def test_phase_snapshots_copy_the_state_inside_each_phase() -> None:
+    task = SCENES["reach"].create(seed=0)
+    times: list[tuple[str, float]] = []
+    snapshots = phase_snapshots(task.sim, times)
+    for i in range(PHASE_SNAPSHOT_STEP + 10):
+        times.append(("first" if i < 30 else "second", 1.0))  # as timed_steps would
+        task.sim.step()
+        if i == PHASE_SNAPSHOT_STEP - 1:
+            expected = task.sim.data.qpos.copy()
+    assert list(snapshots) == ["first"]  # "second" ran 5 steps only
+    np.testing.assert_array_equal(snapshots["first"].qpos, expected)
+    physics = physics_by_phase(task.sim, snapshots, repeats=20)
+    assert physics["first"].shape == (20,)
+    figures = phase_figures([times], np.array([2.0]), phase_physics_us=[{"first": np.array([4.0])}])
+    assert figures["physics_step_us_median_first"] == 4.0
+    assert figures["controller_over_physics_first"] == 0.25  # its own physics
+    assert figures["controller_over_physics_second"] == 0.5  # the overall physics

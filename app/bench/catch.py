@@ -22,7 +22,14 @@ import numpy as np
 from scipy.optimize import minimize
 
 import app.catching as catching
-from app.bench.step_cost import PhaseTimes, phase_figures, physics_step_us, timed_steps
+from app.bench.step_cost import (
+    PhaseTimes,
+    phase_figures,
+    phase_snapshots,
+    physics_by_phase,
+    physics_step_us,
+    timed_steps,
+)
 from app.thrown_objects import OBJECTS
 from controllers.soft_catching import maximise_softness, softness_rows
 
@@ -42,6 +49,7 @@ def _record_problems(n_throws: int, seed: int) -> tuple[PhaseTimes, list[tuple],
 
     step_times: PhaseTimes = []
     physics: list[np.ndarray] = []
+    by_phase: list[dict[str, np.ndarray]] = []
     catching.maximise_softness = recording  # a measurement harness: restored below
     try:
         for i in range(n_throws):
@@ -50,12 +58,14 @@ def _record_problems(n_throws: int, seed: int) -> tuple[PhaseTimes, list[tuple],
                 rig.sim.step()
             controller = rig.catcher
             times = timed_steps(controller, lambda c=controller: c.phase.value)
+            snapshots = phase_snapshots(rig.sim, times)
             rig.run_throw(rig.random_throw())
             step_times += times
             physics.append(physics_step_us(rig.sim))
+            by_phase.append(physics_by_phase(rig.sim, snapshots))
     finally:
         catching.maximise_softness = original
-    return step_times, problems, np.concatenate(physics)
+    return step_times, problems, np.concatenate(physics), by_phase
 
 
 def _cobyla(args: tuple, kwargs: dict) -> float:
@@ -91,8 +101,8 @@ def run_catch_benchmark(
     # the later passes down (memory), and they repeat the first's anyway.
     runs = [_record_problems(n_throws, seed)]
     for _ in range(repeats - 1):
-        steps, _, physics = _record_problems(n_throws, seed)
-        runs.append((steps, [], physics))
+        steps, _, physics, by_phase = _record_problems(n_throws, seed)
+        runs.append((steps, [], physics, by_phase))
     problems = runs[0][1][:max_problems]
     exact = []
     for args, kwargs in problems:
@@ -100,9 +110,11 @@ def run_catch_benchmark(
         maximise_softness(*args, **kwargs)
         exact.append((time.perf_counter_ns() - start) / 1e3)
     cobyla = [_cobyla(args, kwargs) for args, kwargs in problems]
-    passes = [steps for steps, _, _ in runs]
+    passes = [steps for steps, *_ in runs]
+    physics = np.concatenate([physics for _, _, physics, _ in runs])
+    by_phase = [throw for *_, throws in runs for throw in throws]
     return {
-        **phase_figures(passes, np.concatenate([physics for _, _, physics in runs])),
+        **phase_figures(passes, physics, phase_physics_us=by_phase),
         "softness_step_us_median": float(np.median(exact)),
         "cobyla_softness_step_us_median": float(np.median(cobyla)),
         "speedup_vs_cobyla": float(np.median(cobyla) / np.median(exact)),

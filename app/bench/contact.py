@@ -18,7 +18,14 @@ from typing import Any
 
 import numpy as np
 
-from app.bench.step_cost import PhaseTimes, phase_figures, physics_step_us, timed_steps
+from app.bench.step_cost import (
+    PhaseTimes,
+    phase_figures,
+    phase_snapshots,
+    physics_by_phase,
+    physics_step_us,
+    timed_steps,
+)
 from app.contact_task import ContactController
 from controllers.contact_modulation import ContactPoints, ModulationParams, Plane, modulate
 
@@ -46,16 +53,20 @@ def contact_phase(controller: ContactController) -> str:
     return "approaching" if controller.telemetry.first_contact is None else "sliding"
 
 
-def _time_controller(seconds: float, seed: int) -> tuple[PhaseTimes, np.ndarray]:
+def _time_controller(
+    seconds: float, seed: int
+) -> tuple[PhaseTimes, np.ndarray, dict[str, np.ndarray]]:
     """One headless run of the contact scene: its controller steps by phase, then the
-    physics of one control period timed on a copy of the final state."""
+    physics of one control period timed on copies of the final state and of a state
+    inside each phase."""
     from app.tasks.contact import SurfaceContactTask
 
     scene = SurfaceContactTask(seed=seed)
     times = timed_steps(scene.controller, lambda: contact_phase(scene.controller))
+    snapshots = phase_snapshots(scene.sim, times)
     for _ in range(round(seconds / scene.sim.control_dt)):
         scene.sim.step()
-    return times, physics_step_us(scene.sim)
+    return times, physics_step_us(scene.sim), physics_by_phase(scene.sim, snapshots)
 
 
 def run_contact_benchmark(
@@ -67,11 +78,12 @@ def run_contact_benchmark(
         raise ValueError("repeats must be at least 1")
     modulation = _time_modulation(n, seed)
     runs = [_time_controller(seconds, seed) for _ in range(repeats)]
-    passes = [steps for steps, _ in runs]
+    passes = [steps for steps, _, _ in runs]
+    physics = np.concatenate([physics for _, physics, _ in runs])
     return {
         "modulation_us_median": float(np.median(modulation)),
         "modulation_us_p99": float(np.percentile(modulation, 99)),
-        **phase_figures(passes, np.concatenate([physics for _, physics in runs])),
+        **phase_figures(passes, physics, phase_physics_us=[by_phase for *_, by_phase in runs]),
         "modulation_calls": n,
         "controller_steps": len(passes[0]),
         "passes": repeats,

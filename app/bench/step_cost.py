@@ -19,11 +19,14 @@ import numpy as np
 from app.simulation import Simulation
 
 
-def physics_step_us(sim: Simulation, repeats: int = 2000) -> np.ndarray:
+def physics_step_us(
+    sim: Simulation, repeats: int = 2000, state: mujoco.MjData | None = None
+) -> np.ndarray:
     """µs per control period of physics alone (``sim.substeps`` × ``mj_step``), on a copy
-    of the current state advancing freely (no controller, servo commands held)."""
+    of the current state (or of ``state``) advancing freely (no controller, servo commands
+    held)."""
     data = mujoco.MjData(sim.model)
-    mujoco.mj_copyData(data, sim.model, sim.data)
+    mujoco.mj_copyData(data, sim.model, sim.data if state is None else state)
     times = np.empty(repeats)
     for i in range(repeats):
         start = time.perf_counter_ns()
@@ -80,16 +83,50 @@ def timed_steps(controller: object, phase: Callable[[], str]) -> PhaseTimes:
     return times
 
 
+PHASE_SNAPSHOT_STEP = 25
+"""The state a phase's physics is timed from: its 25th control step (50 ms into the phase;
+ours: past the switch, where the phase's contacts have formed)."""
+
+
+def phase_snapshots(sim: Simulation, times: PhaseTimes) -> dict[str, mujoco.MjData]:
+    """Copies of ``sim``'s state after the PHASE_SNAPSHOT_STEP-th step of each phase of the
+    steps `timed_steps` labels in ``times`` (filled as the simulation runs; phases shorter
+    than that have none). Chains any ``sim.after_step`` already set."""
+    snapshots: dict[str, mujoco.MjData] = {}
+    steps: dict[str, int] = {}
+    previous = sim.after_step
+
+    def after_step(s: Simulation) -> None:
+        if previous is not None:
+            previous(s)
+        if not times:
+            return
+        phase = times[-1][0]  # the step just run: its controller ran before the physics
+        steps[phase] = steps.get(phase, 0) + 1
+        if steps[phase] == PHASE_SNAPSHOT_STEP:
+            snapshots[phase] = mujoco.MjData(s.model)
+            mujoco.mj_copyData(snapshots[phase], s.model, s.data)
+
+    sim.after_step = after_step
+    return snapshots
+
+
 def phase_figures(
-    passes: Sequence[PhaseTimes], physics_us: np.ndarray, per_phase: bool = True
+    passes: Sequence[PhaseTimes],
+    physics_us: np.ndarray,
+    per_phase: bool = True,
+    phase_physics_us: Sequence[dict[str, np.ndarray]] = (),
 ) -> dict[str, float]:
     """`ratio_figures` over several passes of the same run, overall and (``per_phase``)
     per phase.
 
     A median is the median of the passes' medians (this machine has slow spells); the p99 is
-    the first pass's; every ratio divides by the physics median. Phases are named as the
-    first pass met them, ``controller_step_us_median_<phase>`` and
-    ``controller_over_physics_<phase>``.
+    the first pass's. Phases are named as the first pass met them,
+    ``controller_step_us_median_<phase>`` and ``controller_over_physics_<phase>``; a phase
+    with its own physics times in any of the runs' ``phase_physics_us`` (timed from a state
+    inside it, `physics_by_phase`) is divided by their median,
+    ``physics_step_us_median_<phase>``; the others and the overall ratio by the median of
+    ``physics_us``.
     """
     if not passes or not passes[0]:
         raise ValueError("phase_figures needs at least one pass with a timed step")
@@ -108,5 +145,17 @@ def phase_figures(
     for phase in dict.fromkeys(p for p, _ in passes[0]) if per_phase else ():
         median = median_over_passes(phase)
         figures[f"controller_step_us_median_{phase}"] = median
-        figures[f"controller_over_physics_{phase}"] = median / physics
+        own = [run[phase] for run in phase_physics_us if phase in run]
+        phase_physics = float(np.median(np.concatenate(own))) if own else physics
+        if own:
+            figures[f"physics_step_us_median_{phase}"] = phase_physics
+        figures[f"controller_over_physics_{phase}"] = median / phase_physics
     return figures
+
+
+def physics_by_phase(
+    sim: Simulation, snapshots: dict[str, mujoco.MjData], repeats: int = 1000
+) -> dict[str, np.ndarray]:
+    """Each phase's physics times (µs), timed from its snapshot (`phase_snapshots`) on
+    ``sim``'s model."""
+    return {phase: physics_step_us(sim, repeats, state) for phase, state in snapshots.items()}
