@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from app.bench.record import run_record_benchmark
 from app.cli import main
 from app.recording import FrameRenderer, RecordingParams, ScriptPlayer, parse_script, record
 from app.scenes import SCENES
@@ -146,3 +147,12 @@ def test_the_sky_drawn_once_gives_the_pixels_of_the_skybox_drawn_every_frame(sce
     finally:
         renderer.close()
         reference.close()
+
+
+def test_bench_record_times_the_whole_run_and_each_stage_alone() -> None:
+    figures = run_record_benchmark(seconds=1.0)  # `bench record` records 5 s
+    assert figures["frames"] == 30 and (figures["width"], figures["height"]) == (640, 480)
+    stages = [figures[f"{stage}_fps_alone"] for stage in ("simulation", "render", "encode")]
+    # one after another, each frame costs the sum of the stages' times
+    assert 1 / figures["serial_fps"] == pytest.approx(sum(1 / fps for fps in stages))
+    assert figures["overlap_gain"] == pytest.approx(figures["fps"] / figures["serial_fps"])
