@@ -55,7 +55,7 @@ from controllers.contact_modulation import (
     nu_omega_for_uncertainty,
     rho_omega_from_limits,
 )
-from controllers.task_space_ds import aligning_rotation, rotation_error
+from controllers.task_space_ds import aligning_rotation, norm3, rotation_error
 from controllers.velocity_ik import VelocityIK
 
 Protocol = Literal["sensed", "thesis"]
@@ -356,7 +356,7 @@ class ContactController:
         self._track_impacts(t, x, xd_measured, touching)
         board = self.geometry()  # after the first touch may have measured the board
         plane, task = board.perceived_plane, board.points
-        if np.linalg.norm(x - self.x_d) > REPLAN_DISTANCE:  # pushed: restart from the arm
+        if norm3(x - self.x_d) > REPLAN_DISTANCE:  # pushed: restart from the arm
             self.x_d, self.v_d = x.copy(), xd_measured.copy()
         aim = board.target if self.done else task.contact
         f = p.approach.acceleration(self.x_d, self.v_d, aim)
@@ -372,7 +372,7 @@ class ContactController:
         if p.modulated and self.on_surface and not self.done:  # a wiping speed at most
             normal_part = float(plane.normal @ self.v_d) * plane.normal
             sliding = self.v_d - normal_part
-            speed = float(np.linalg.norm(sliding))
+            speed = norm3(sliding)
             if speed > MAX_SLIDING_SPEED:
                 self.v_d = normal_part + sliding * (MAX_SLIDING_SPEED / speed)
         self.x_d = self.x_d + dt * self.v_d
@@ -408,14 +408,14 @@ class ContactController:
         direction x^l - x^c (or beyond), and within 2 cm of it sideways?"""
         x_c, x_l = board.contact, board.leave
         along = x_l - x_c
-        length = float(np.linalg.norm(along))
+        length = norm3(along)
         if length < 1e-6:
             return float(np.linalg.norm(x - x_l)) < LEAVE_TOLERANCE
         u = along / length
         offset = x - x_l
         ahead = float(offset @ u)
         normal = board.true_plane.normal
-        sideways = float(np.linalg.norm(offset - ahead * u - (offset @ normal) * normal))
+        sideways = norm3(offset - ahead * u - (offset @ normal) * normal)
         return ahead >= -LEAVE_TOLERANCE and sideways < 0.02
 
     def _tool_orientation(self, normal: np.ndarray, R: np.ndarray) -> np.ndarray:
