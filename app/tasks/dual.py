@@ -9,8 +9,7 @@ path). Its markers are seen by 240 Hz motion capture with noise, dropout and occ
 the velocity comes from that stream, never from the gizmo.
 
 Each 500 Hz step: both arms' measured end-effector motion and the latest marker
-measurement, turned into the hands' goals (`app.dual_objects.hand_goals`: each marker moved
-in along its surface normal by the palm site's depth: the palm's centre on the point), go to
+measurement, turned into the hands' goals (below), go to
 `app.dual_coordination.DualCoordinator` (joint workspace, prediction, τ, γ, the virtual
 object coupled to the measured arms, both dual-behaviour DS), which returns each hand's
 desired motion; the hands track it (ξ̇^R = ξ̇_d + k_p(ξ_d − ξ)) through one centralized
@@ -19,28 +18,36 @@ turns from its own (home) direction towards the normal of its reaching point as 
 (§4.6.2.2: "the reaching orientation for each robot is specified [...] with respect to the
 orientation of the hands"), so it meets the surface flat instead of edge- or finger-first.
 
+Hands' goals (`app.dual_objects.hand_goals`): the palm site's goal lies inside the surface
+by the site's height above the palm less the open hand's finger rise, so a site on its
+goal is an open hand resting on the face, centred on the reaching point. Each goal is
+approached along the face normal (`approach_goals`, ours): moved out by the hand's
+distance from the normal line, so a hand does not land off its point and stay there.
+
 Grasp (§4.6.1.2, §4.6.2.2): both hands close together once both are within
 ``grasp_distance`` of their goals ("once the end-effectors are less than 2 cm away from the
-feasible reaching points, finger closures of the hands are triggered"; 1 cm for the
-handover; measured: closing each hand on its own as it arrives pushed it off the face, so
-the two were never within 2 cm at once). Then the robots
-stop ("the robots are stopped if the object is not moving or the fingers are closed",
+feasible reaching points, finger closures of the hands are triggered"; the assessment uses
+1 cm for the handover, §4.6.2.2). Measured: closing each hand on its own as it arrived
+pushed it off the face, so the two were rarely within 2 cm at once. Then the robots stop
+("the robots are stopped if the object is not moving or the fingers are closed",
 Fig. 4.10): the arms hold their posture, the hands stay closed, and the operator lets go
 of the object, which stays where it was grasped (ours: a mocap body, so its weight in the
 hands is not simulated). Moving, walking in, throwing or handing over again releases it.
 
-Why the orientation matters (measured): with position-only tasks the hands kept their home
-orientation (palm down, fingers forward), met the box's side faces with the palm's edge and
-the finger row, and stopped 15-20 cm short of the reaching points; the measured-state
-coupling (Eq. 4.4.9) then dragged the virtual object with them.
+Why the orientation and the goals matter (measured): with position-only tasks the hands
+kept their home orientation (palm down, fingers forward), met the box's side faces with the
+palm's edge and the finger row, and stopped 15-20 cm short of the reaching points, the
+marker on the face itself; the measured-state coupling (Eq. 4.4.9) then dragged the
+virtual object with them. Palms turned to the face and goals at the hand's depth fix it;
+with the approach along the normal, 12 of 12 seeded walk-ins grasp (11 of 12 without).
 
-Set-ups: the bases stand as in the experiment chosen (`app.dual_objects.SETUPS`); the
-learned self-collision boundary was trained for Chapter 4's first layout only, so every
-other layout (rod, Table 4.2) uses the exact-distance row (source B, `app.collision_rows`).
+Set-ups: the bases stand as in the experiment chosen (`layout_offset`); the learned
+self-collision boundary was trained for Chapter 4's first layout only, so every other
+layout (rod, Table 4.2) uses the exact-distance row (source B, `app.collision_rows`).
 
 Deviations: both arms carry the same four-digit Allegro-like hand (the thesis' second
 set-up used an Allegro hand and a two-finger Robotiq gripper); its fingers close to a fixed
-posture rather than the Allegro's grasp.
+posture rather than the Allegro's grasp; the scene's trigger is 2 cm for every object.
 """
 
 from __future__ import annotations
@@ -81,8 +88,6 @@ from controllers.joint_workspace import place_workspaces
 
 GRASP_DISTANCE = 0.02
 """m: a hand closes within this distance of its reaching point (§4.6.1: success within 2 cm)."""
-HANDOVER_GRASP_DISTANCE = 0.01
-"""m: the handover's trigger and success tolerance (§4.6.2.2)."""
 TRACKING_GAIN = 30.0
 """k_p (1/s) of the hands' tracking of their desired state (ours: as the contact task's)."""
 APPROACH_MAX = 0.1
