@@ -485,8 +485,10 @@ def main(
     png: Path | None,
     kappa: float,
     vo_gain: float | None,
+    model: str,
+    workers: int,
 ) -> int:
-    result = assess(scenario, trials, seed, json_path, png, kappa, vo_gain)
+    result = assess(scenario, trials, seed, json_path, png, kappa, vo_gain, model, workers)
     print(table(result))
     return 0
 
@@ -502,6 +504,8 @@ if __name__ == "__main__":  # pragma: no cover - a command, run by hand
     parser.add_argument("--png", type=Path)
     parser.add_argument("--speed-factor", type=float, default=1.0)
     parser.add_argument("--vo-gain", type=float)
+    parser.add_argument("--model", choices=MODELS, default="physics")
+    parser.add_argument("--workers", type=int, default=1)
     args = parser.parse_args()
     raise SystemExit(
         main(
@@ -512,5 +516,7 @@ if __name__ == "__main__":  # pragma: no cover - a command, run by hand
             args.png,
             args.speed_factor,
             args.vo_gain,
+            args.model,
+            args.workers,
         )
     )
