@@ -58,6 +58,7 @@ from app.perception import MotionCapture, MotionCaptureParams
 from app.robot import hand_joint_targets
 from app.robot_models import PALM_SITE_HEIGHT, PALM_SURFACE, hand_mjcf
 from app.thrown_objects import ballistic_throw
+from controllers.task_space_ds import cross3
 from controllers.trajectory_prediction import GRAVITY
 
 MIRROR_X = np.array([-1.0, 1.0, 1.0])
@@ -226,7 +227,7 @@ def marker_frame(markers: np.ndarray) -> np.ndarray:
     y /= max(float(np.linalg.norm(y)), 1e-12)
     z = np.array([0.0, 0.0, 1.0]) - y[2] * y
     z /= max(float(np.linalg.norm(z)), 1e-12)
-    return np.column_stack([np.cross(y, z), y, z])
+    return np.column_stack([cross3(y, z), y, z])
 
 
 def hand_goals(obj: DualObject, markers: np.ndarray) -> HandGoals:

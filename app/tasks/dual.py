@@ -85,6 +85,7 @@ from app.scene_builder import DEFAULT_TWO_ARM_OFFSET, PEDESTAL_HEIGHT, ArmPlacem
 from app.simulation import Simulation
 from app.tasks.base import CameraPreset, Task
 from controllers.joint_workspace import place_workspaces
+from controllers.task_space_ds import cross3
 
 GRASP_DISTANCE = 0.02
 """m: a hand closes within this distance of its reaching point (§4.6.1: success within 2 cm)."""
@@ -369,7 +370,7 @@ class DualTask(Task):
                 mixed = (1 - taus[index]) * goal + taus[index] * self.palm_normals[order[index]]
                 norm = float(np.linalg.norm(mixed))
                 goal = mixed / norm if norm > 1e-6 else self.palm_normals[order[index]]
-            turns.append(ORIENTATION_GAIN * np.cross(normal, goal))
+            turns.append(ORIENTATION_GAIN * cross3(normal, goal))
         return turns
 
     def _record(self, t: float, goals: np.ndarray) -> np.ndarray:
