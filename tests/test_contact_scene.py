@@ -105,11 +105,18 @@ def test_assess_contact_writes_the_summary(tmp_path, capsys) -> None:
     assert "Stable contacts" in capsys.readouterr().out
 
 
-def test_bench_contact_reports_the_modulation_cost(tmp_path) -> None:
+def test_bench_contact_reports_the_modulation_cost_and_each_phase_against_physics(
+    tmp_path,
+) -> None:
     out = tmp_path / "bench.json"
-    assert main(["bench", "contact", "--json", str(out)]) == 0
+    assert main(["bench", "contact", "--repeats", "1", "--json", str(out)]) == 0
     figures = json.loads(out.read_text())
     assert figures["modulation_us_median"] > 0 and figures["controller_step_us_median"] > 0
+    for phase in ("approaching", "sliding", "leaving"):
+        physics = figures[f"physics_step_us_median_{phase}"]  # timed from inside the phase
+        ratio = figures[f"controller_step_us_median_{phase}"] / physics
+        assert figures[f"controller_over_physics_{phase}"] == pytest.approx(ratio)
+    assert figures["controller_steps"] == 5000 and figures["passes"] == 1
 
 
 def test_run_again_keeps_the_last_run_beside_the_next_one() -> None:

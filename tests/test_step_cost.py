@@ -79,17 +79,6 @@ def test_phase_figures_take_the_median_of_the_passes_medians() -> None:
         phase_figures([], np.array([5.0]))
 
 
-def test_bench_contact_reports_each_phase_against_physics(tmp_path) -> None:
-    out = tmp_path / "contact.json"
-    assert main(["bench", "contact", "--repeats", "1", "--json", str(out)]) == 0
-    figures = json.loads(out.read_text())
-    for phase in ("approaching", "sliding", "leaving"):
-        physics = figures[f"physics_step_us_median_{phase}"]  # timed from inside the phase
-        ratio = figures[f"controller_step_us_median_{phase}"] / physics
-        assert figures[f"controller_over_physics_{phase}"] == pytest.approx(ratio)
-    assert figures["controller_steps"] == 5000 and figures["passes"] == 1
-
-
 def test_phase_snapshots_copy_the_state_inside_each_phase() -> None:
     task = SCENES["reach"].create(seed=0)
     times: list[tuple[str, float]] = []
