@@ -98,16 +98,17 @@ class DemoApp:
             self.report(message)
         return failures
 
-    def tick(self) -> int:
-        """Commands, then the steps that are due. A step that raises, a state that is not
-        finite, or one of MuJoCo's instability warnings (mjWARN_BADQACC etc.: MuJoCo resets
-        the data itself) pauses the simulation with a fault until Reset; the server serves on."""
+    def tick(self, until: float | None = None) -> int:
+        """Commands, then the steps that are due (none once the clock reads ``until``:
+        `Runtime.tick`). A step that raises, a state that is not finite, or one of MuJoCo's
+        instability warnings (mjWARN_BADQACC etc.: MuJoCo resets the data itself) pauses the
+        simulation with a fault until Reset; the server serves on."""
         self.process_commands()
         if self.fault is not None:
             return 0
         warnings = self._instability_warnings()
         try:
-            steps = self.runtime.tick()
+            steps = self.runtime.tick(until)
         except Exception as error:  # a controller or scene bug must not stop the demo
             log.exception("simulation step failed")
             self._stop_with_fault(f"{type(error).__name__}: {error}")

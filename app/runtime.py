@@ -82,24 +82,31 @@ class Runtime:
         self.pause()
         self._pending_steps += count
 
-    def tick(self) -> int:
-        """Run the steps that are due; returns how many ran."""
+    def tick(self, until: float | None = None) -> int:
+        """Run the steps that are due, but none once the clock reads ``until`` (the next
+        frame's time: a slow machine then shows a slower simulation at the frame rate
+        instead of a burst of steps and a frozen picture); returns how many ran. Steps
+        left undone stay due (within ``max_lag``)."""
         now = self._clock()
         elapsed = max(0.0, now - self._last)
         self._last = now
-        steps = 0
+        ran = 0
         if self.paused:
-            steps, self._pending_steps = self._pending_steps, 0
+            due, self._pending_steps = self._pending_steps, 0
         else:
             self._budget = min(
                 self._budget + min(elapsed, self.max_lag) * self.speed, self.max_lag * self.speed
             )
-            steps = int(self._budget / self.dt + 1e-9)
-            self._budget -= steps * self.dt
-        for _ in range(steps):
+            due = int(self._budget / self.dt + 1e-9)
+        while ran < due and (until is None or ran == 0 or self._clock() < until):
             self._step()
-        self._measure(now, steps * self.dt)
-        return steps
+            ran += 1
+        if self.paused:
+            self._pending_steps += due - ran
+        else:
+            self._budget -= ran * self.dt
+        self._measure(now, ran * self.dt)
+        return ran
 
     def _measure(self, now: float, simulated: float) -> None:
         self._window_sim += simulated

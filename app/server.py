@@ -23,7 +23,8 @@ which Python runs rarely, and a long session's resident memory would climb to gi
 The server therefore freezes the long-lived objects once a scene is shown (`gc.freeze`:
 modules, models, the scene's handles) and collects cyclic garbage every `GC_PERIOD`; a full
 collection then visits only the young objects (µs, instead of ~0.2 s with everything, a
-stall every client felt).
+stall every client felt). And it maps large blocks (`MMAP_THRESHOLD`), so that a freed
+task's buffer leaves the resident memory instead of staying in glibc's heap.
 Every browser connected to the server sees the same simulation. Without a presenter token
 every browser drives it; with one, only browsers that entered the token drive (Play,
 Pause, Step, Reset, speed, scene, parameters, buttons, gizmos, mouse perturbation, Record)
@@ -38,10 +39,12 @@ from __future__ import annotations
 import asyncio
 import collections
 import concurrent.futures
+import ctypes
 import dataclasses
 import functools
 import gc
 import logging
+import platform
 import secrets
 import threading
 import time
@@ -61,6 +64,14 @@ from app.scenes.base import Scene
 from app.tasks.base import HISTORY_SECONDS, CameraPreset, Task
 
 log = logging.getLogger(__name__)
+
+M_MMAP_THRESHOLD = -3
+"""glibc's mallopt parameter number for the size above which malloc maps blocks (malloc.h)."""
+MMAP_THRESHOLD = 1 << 20
+"""bytes: blocks this large are mapped and handed back to the OS when freed (ours: MuJoCo's
+per-task buffers, ~20 MB, go back at once; the per-frame messages, KB, stay on the heap).
+glibc's default threshold rises to the largest block freed (up to 32 MB), after which each
+discarded task's buffer stays in the heap as free but resident memory."""
 
 RENDER_HZ = 30.0
 """Pose updates sent to the browsers per second (ours: smooth motion, light on the link)."""
@@ -128,6 +139,7 @@ class DemoServer:
         self.views: dict[int, ClientView] = {}
         self.view_leader: int | None = None
         self._loop_tasks: set[asyncio.Task] = set()
+        self._return_large_blocks_to_the_os()
         self._on_loop(self._build_global_gui)
         self.app.on_scene_loaded.append(self._scene_loaded)
         self.app.on_error.append(lambda message: self._notify(None, "Simulation", message))
@@ -191,6 +203,14 @@ class DemoServer:
         task = asyncio.get_running_loop().create_task(coroutine)
         self._loop_tasks.add(task)
         task.add_done_callback(self._loop_tasks.discard)
+
+    @staticmethod
+    def _return_large_blocks_to_the_os() -> None:
+        """Fix glibc's mmap threshold (no-op where the C library is not glibc)."""
+        mallopt = getattr(ctypes.CDLL(None), "mallopt", None)
+        if mallopt is not None and platform.libc_ver()[0] == "glibc":
+            mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
+            mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)
 
     @staticmethod
     def _freeze_long_lived() -> None:
@@ -477,7 +497,9 @@ class DemoServer:
         next_render = next_plot = next_readout = next_collect = clock()
         while not self._stop.is_set():
             try:
-                self.app.tick()  # failed commands and faults reach the clients via on_error
+                # Steps stop at the next frame's time; failed commands and faults reach
+                # the clients via on_error.
+                self.app.tick(until=next_render)
                 self._handle_recording()
             except Exception:  # the loop must survive anything a scene does wrong
                 log.exception("physics loop error; resetting the scene")

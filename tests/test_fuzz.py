@@ -285,6 +285,7 @@ OPTIONS = [  # (argv before the option, option, bad values)
     (["assess", "catch"], "--noise", st.one_of(BAD_REAL, st.just("0.2"))),
     (["assess", "contact"], "--uncertainty", st.one_of(BAD_REAL, st.just("0.2"))),
     (["assess", "contact"], "--protocol", BAD_TEXT),
+    (["assess", "dual"], "--model", BAD_TEXT),
     (["assess", "catch"], "--workers", st.one_of(BAD_COUNT, st.just("1000"))),
     (["assess", "catch"], "--json", BAD_PATH),
     (["learn", "workspace"], "--demos", BAD_COUNT),
