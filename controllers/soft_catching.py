@@ -52,9 +52,15 @@ class SoftnessParams:
 
     gamma0: float = 0.2  # γ(0), thesis §3.5
     gamma_dot0: float = 0.0  # γ̇(0)
-    # Υ of Alg-1-2 (1/s), "a large positive number" (Table 3.1): 100/s (ours) lets γ rise
-    # from 0.2 to 1 in 8 ms, so the arm's rows (Alg-1-6/7), not Υ, bound the softness.
-    upsilon: float = 100.0
+    # Υ of Alg-1-2 (1/s), "a large positive number" (Table 3.1; no value given). It is what
+    # keeps γ meaning softness: at the intercept ξ̇ = γξ̇° + γ̇ξ° (Proposition 1), and near it
+    # ξ° ≈ -ξ̇°τ, so a γ̇ that grows as ξ° → 0 (the one-step maximisation does exactly that
+    # when Υ does not stop it) cancels the γξ̇° it adds. (ours) Υ = 1/s: the largest of
+    # 1, 2, 3, 5, 10, 100 whose throws keep the palm's speed ratio at first contact within
+    # 0.15 of γ (issue 14's check of Proposition 1), measured on 12 throws per object:
+    # median |ratio - γ| 0.12-0.15 at Υ = 1, 0.27-0.29 at 2, 0.38-0.52 at 3-5; the ratio
+    # itself stays 0.24-0.32 at every Υ (`benchmarks/results/catch_upsilon_sweep.json`).
+    upsilon: float = 1.0
     gamma_max: float = 0.98  # strictly below 1 (Alg-1-1)
     gamma_min: float = 1e-3  # strictly above 0 (Alg-1-1)
     dt: float = 0.002

@@ -124,9 +124,10 @@ def test_proposition_1_at_first_contact_on_a_slow_throw() -> None:
 
 
 def test_an_arm_limited_throw_binds_on_the_joint_rows_within_the_joint_limits() -> None:
-    """The default throw: γ̈ is set by Alg-1-6/7 on most steps, and on every step whose rows
-    all hold, the joint velocities of the generated motion are within the IK's bounds."""
-    rig = catch_task(seed=0)
+    """The default throw with Υ too large to bind (100/s): γ̈ is set by Alg-1-6/7 on most
+    steps, and on every step whose rows all hold, the joint velocities of the generated
+    motion are within the IK's bounds."""
+    rig = catch_task(seed=0, params=CatchingParams(softness=SoftnessParams(upsilon=100.0)))
     for _ in range(SETTLE_STEPS):
         rig.sim.step()
     rig.throw(rig.random_throw())

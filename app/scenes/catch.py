@@ -73,7 +73,7 @@ TABLE = ParameterTable(
         Number("gamma0", "γ(0) initial softness", "Table 3.1: γ(0) = 0.2",
                0.05, 0.95, 0.05, *params_field("softness.gamma0")),
         Number("upsilon", "Υ softness rate (1/s)",
-               "Table 3.1, Alg-1-2: |γ̇| ≤ Υ, 'a large positive number'; small Υ binds",
+               "Table 3.1, Alg-1-2: |γ̇| ≤ Υ; 1/s (ours): γ stays the speed ratio (Prop. 1)",
                0.5, 200.0, 0.5, *params_field("softness.upsilon")),
         Number("noise", "Motion-capture noise (m)", "ours: uniform ± noise on each marker sample",
                0.0, 0.02, 0.001, *params_field("capture.noise_m")),
