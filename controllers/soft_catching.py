@@ -202,6 +202,51 @@ class AffineRow(NamedTuple):
     name: str
 
 
+class SoftnessRows(NamedTuple):
+    """The rows of Table 3.1 as arrays, lo <= c + d γ̈ <= hi: Alg-1-1, Alg-1-2, then for
+    each joint its Alg-1-6 and Alg-1-7 row (`row_names` names them), and ξ̈[i+1] = a + bγ̈."""
+
+    c: np.ndarray
+    d: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+
+
+def softness_row_arrays(
+    ds: SoftCatchingDS,
+    xi: np.ndarray,
+    xi_dot: np.ndarray,
+    obj: ObjectState,
+    gamma: float,
+    gamma_dot: float,
+    limits: KinematicLimits,
+    params: SoftnessParams,
+) -> SoftnessRows:
+    """The affine constraints of Table 3.1 in γ̈, and ξ̈[i+1] = a + b γ̈."""
+    dt = params.dt
+    a1, a2 = ds.matrices(xi, xi_dot)
+    g_pred, gd_pred = gamma + gamma_dot * dt, gamma_dot  # γ[i+1], γ̇[i+1] at γ̈ = 0
+    a = ds.acceleration(xi, xi_dot, obj, g_pred, gd_pred, 0.0, (a1, a2))
+    # ∂ξ̈/∂γ̈ of Eq. 3.3.5 through γ[i+1] = γ_pred + Δt²γ̈, γ̇[i+1] = γ̇_pred + Δtγ̈ and γ̈.
+    p, v = obj.position, obj.velocity
+    b = p + dt * (2.0 * v - a2 @ p) + dt * dt * (obj.acceleration - a1 @ p - a2 @ v)
+    m = limits.velocity_gain.shape[0]
+    c, d, lo, hi = np.empty((4, 2 + 2 * m))
+    c[:2], d[:2] = (g_pred, gamma_dot), (dt * dt, dt)
+    lo[:2], hi[:2] = (params.gamma_min, -params.upsilon), (params.gamma_max, params.upsilon)
+    # ξ̇[i+1] = v0 + v1 γ̈ and ξ̈[i+1] = a + b γ̈ through each joint's rows.
+    v0, v1 = xi_dot + dt * a, dt * b
+    c[2::2] = limits.velocity_gain @ v0 + limits.velocity_offset
+    d[2::2] = limits.velocity_gain @ v1
+    lo[2::2], hi[2::2] = limits.velocity_low, limits.velocity_high
+    c[3::2] = limits.acceleration_gain @ a + limits.acceleration_offset
+    d[3::2] = limits.acceleration_gain @ b
+    lo[3::2], hi[3::2] = -limits.acceleration_max, limits.acceleration_max
+    return SoftnessRows(c, d, lo, hi, a, b)
+
+
 def softness_rows(
     ds: SoftCatchingDS,
     xi: np.ndarray,
@@ -212,71 +257,78 @@ def softness_rows(
     limits: KinematicLimits,
     params: SoftnessParams,
 ) -> tuple[list[AffineRow], np.ndarray, np.ndarray]:
-    """The affine constraints of Table 3.1 in γ̈, and ξ̈[i+1] = a + b γ̈."""
-    dt = params.dt
-    a1, a2 = ds.matrices(xi, xi_dot)
-    g_pred, gd_pred = gamma + gamma_dot * dt, gamma_dot  # γ[i+1], γ̇[i+1] at γ̈ = 0
-    a = ds.acceleration(xi, xi_dot, obj, g_pred, gd_pred, 0.0, (a1, a2))
-    # ∂ξ̈/∂γ̈ of Eq. 3.3.5 through γ[i+1] = γ_pred + Δt²γ̈, γ̇[i+1] = γ̇_pred + Δtγ̈ and γ̈.
-    p, v = obj.position, obj.velocity
-    b = p + dt * (2.0 * v - a2 @ p) + dt * dt * (obj.acceleration - a1 @ p - a2 @ v)
-    rows = [
-        AffineRow(g_pred, dt * dt, params.gamma_min, params.gamma_max, "alg-1-1"),
-        AffineRow(gamma_dot, dt, -params.upsilon, params.upsilon, "alg-1-2"),
+    """`softness_row_arrays` as named rows (for checks and other solvers)."""
+    rows = softness_row_arrays(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+    names = row_names(rows.c.size)
+    named = [
+        AffineRow(*values, name)
+        for *values, name in zip(rows.c, rows.d, rows.lo, rows.hi, names, strict=True)
     ]
-    # ξ̇[i+1] = v0 + v1 γ̈ and ξ̈[i+1] = a + b γ̈ through each joint's row.
-    v0, v1 = xi_dot + dt * a, dt * b
-    speed_c = (limits.velocity_gain @ v0 + limits.velocity_offset).tolist()
-    speed_d = (limits.velocity_gain @ v1).tolist()
-    accel_c = (limits.acceleration_gain @ a + limits.acceleration_offset).tolist()
-    accel_d = (limits.acceleration_gain @ b).tolist()
-    low, high = limits.velocity_low.tolist(), limits.velocity_high.tolist()
-    amax = limits.acceleration_max.tolist()
-    for j in range(len(speed_c)):  # Python floats: scalar rows are cheaper than numpy's
-        speed_name, accel_name = _row_names(j)
-        rows.append(AffineRow(speed_c[j], speed_d[j], low[j], high[j], speed_name))
-        rows.append(AffineRow(accel_c[j], accel_d[j], -amax[j], amax[j], accel_name))
-    return rows, a, b
+    return named, rows.a, rows.b
 
 
 @functools.cache
-def _row_names(joint: int) -> tuple[str, str]:
-    return f"alg-1-6 joint {joint + 1}", f"alg-1-7 joint {joint + 1}"
+def row_names(n_rows: int) -> tuple[str, ...]:
+    """The names of `softness_row_arrays`' rows."""
+    joints = [
+        (f"alg-1-6 joint {j + 1}", f"alg-1-7 joint {j + 1}") for j in range((n_rows - 2) // 2)
+    ]
+    return ("alg-1-1", "alg-1-2", *(name for pair in joints for name in pair))
 
 
-def _interval(row: AffineRow) -> tuple[float, float]:
-    c, d, lo, hi = row.c, row.d, row.lo, row.hi
+def _interval(c: float, d: float, lo: float, hi: float) -> tuple[float, float]:
     if abs(d) < 1e-15:
         return (-math.inf, math.inf) if lo <= c <= hi else (math.inf, -math.inf)
     first, second = (lo - c) / d, (hi - c) / d
     return (first, second) if first <= second else (second, first)
 
 
-def _violations(rows: list[AffineRow], s: np.ndarray) -> np.ndarray:
-    """Each row's violation at each γ̈ in ``s``, relative to its half-width: (rows, len(s))."""
-    c, d, lo, hi = (np.array(values)[:, None] for values in list(zip(*rows, strict=True))[:4])
-    scale = np.maximum(0.5 * (hi - lo), 1e-9)
-    value = c + d * s[None]
-    return np.maximum(np.maximum(value - hi, lo - value), 0.0) / scale
-
-
-def _least_violation(rows: list[AffineRow], lo: float, hi: float) -> float:
-    """The γ̈ in [lo, hi] whose largest relative row violation is smallest; on ties (rows
-    that γ̈ cannot help) the one nearest to 0. The violations are convex and piecewise
-    linear in γ̈, so their maximum is smallest on an interval whose ends are ends of
-    [lo, hi] or points where two of their lines cross: we evaluate all of those."""
-    c, d, r_lo, r_hi = (np.array(values) for values in list(zip(*rows, strict=True))[:4])
-    scale = np.maximum(0.5 * (r_hi - r_lo), 1e-9)
-    # The violation lines: above the bound (c - hi + d s)/scale, below (lo - c - d s)/scale.
-    p = np.concatenate([(c - r_hi) / scale, (r_lo - c) / scale])
-    q = np.concatenate([d / scale, -d / scale])
+def _intervals(rows: SoftnessRows, k: slice) -> tuple[np.ndarray, np.ndarray]:
+    """Each row's γ̈ interval (empty, as (inf, -inf), for a constant row that fails)."""
+    c, d, lo, hi = rows.c[k], rows.d[k], rows.lo[k], rows.hi[k]
+    constant = np.abs(d) < 1e-15
     with np.errstate(divide="ignore", invalid="ignore"):
-        crossings = (p[None, :] - p[:, None]) / (q[:, None] - q[None, :])
-    candidates = np.concatenate([[lo, hi], crossings[np.isfinite(crossings)]])
-    candidates = candidates[(candidates >= lo) & (candidates <= hi)]
-    worst = _violations(rows, candidates).max(axis=0)
-    best = candidates[worst <= worst.min() + 1e-12]
-    return float(min(max(0.0, best.min()), best.max()))
+        first, second = (lo - c) / d, (hi - c) / d
+    low, high = np.minimum(first, second), np.maximum(first, second)
+    holds = (lo <= c) & (c <= hi)
+    low[constant] = np.where(holds[constant], -math.inf, math.inf)
+    high[constant] = np.where(holds[constant], math.inf, -math.inf)
+    return low, high
+
+
+def _violation_lines(rows: SoftnessRows, k: slice) -> tuple[np.ndarray, np.ndarray]:
+    """The rows' violations relative to their half-width, max(p + q γ̈, 0) over the lines
+    (p, q): one line above each row's upper bound, one below its lower bound."""
+    c, d, lo, hi = rows.c[k], rows.d[k], rows.lo[k], rows.hi[k]
+    scale = np.maximum(0.5 * (hi - lo), 1e-9)
+    return np.concatenate([(c - hi) / scale, (lo - c) / scale]), np.concatenate([d, -d] / scale)
+
+
+def _row_violations(rows: SoftnessRows, k: slice, s: float) -> np.ndarray:
+    p, q = _violation_lines(rows, k)
+    n = p.size // 2
+    return np.maximum(np.maximum(p[:n] + q[:n] * s, p[n:] + q[n:] * s), 0.0)
+
+
+def _least_violation(rows: SoftnessRows, k: slice, lo: float, hi: float) -> float:
+    """The γ̈ in [lo, hi] whose largest relative row violation is smallest; on ties (rows
+    that γ̈ cannot help) the one nearest to 0. The largest violation max(0, F, A, B) is
+    convex: F the constant lines, A the upper envelope of the rising lines (increasing),
+    B that of the falling ones (decreasing). A ≥ B exactly from s× = min_i max_j s_ij on,
+    s_ij where rising line i meets falling line j, so max(A, B) is smallest at s× clipped
+    to [lo, hi]; the ties are the interval where every line stays below that minimum."""
+    p, q = _violation_lines(rows, k)
+    rising, falling = q > 0.0, q < 0.0
+    pr, qr, pf, qf = p[rising], q[rising], p[falling], q[falling]
+    if pr.size and pf.size:
+        crossing = ((pf[None, :] - pr[:, None]) / (qr[:, None] - qf[None, :])).max(axis=1).min()
+        best = min(max(float(crossing), lo), hi)
+    else:
+        best = lo if pr.size else hi
+    least = max(0.0, float(np.max(p + q * best))) + 1e-12
+    left = max(lo, float(np.max((least - pf) / qf, initial=-math.inf)))
+    right = min(hi, float(np.min((least - pr) / qr, initial=math.inf)))
+    return min(max(0.0, left), right) if left <= right else best
 
 
 def maximise_softness(
@@ -296,35 +348,35 @@ def maximise_softness(
     ``position_feasible`` tests hand positions (N, 3) in the intercept frame (Alg-1-8) and
     returns N booleans.
     """
-    rows, a, b = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+    rows = softness_row_arrays(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+    a, b = rows.a, rows.b
+    names = row_names(rows.c.size)
     lo, hi = -np.inf, np.inf
     low_name, high_name = "", ""
     dropped: list[str] = []
-    for row in rows[:2]:  # Alg-1-1, then Alg-1-2 (given up if the two conflict)
-        r_lo, r_hi = _interval(row)
+    for i in range(2):  # Alg-1-1, then Alg-1-2 (given up if the two conflict)
+        r_lo, r_hi = _interval(rows.c[i], rows.d[i], rows.lo[i], rows.hi[i])
         if max(lo, r_lo) > min(hi, r_hi):
-            dropped.append(row.name)
+            dropped.append(names[i])
             continue
         lo, hi = max(lo, r_lo), min(hi, r_hi)
-        low_name, high_name = row.name, row.name
+        low_name, high_name = names[i], names[i]
     if not math.isfinite(hi):  # only possible if Alg-1-1 itself was dropped: hold γ̇
         lo = hi = -gamma_dot / params.dt
         high_name = "hold"
-    kinematic = rows[2:]
-    k_lo, k_hi, k_low_name, k_high_name = lo, hi, low_name, high_name
-    for row in kinematic:
-        r_lo, r_hi = _interval(row)
-        if r_lo >= k_lo:
-            k_lo, k_low_name = r_lo, row.name
-        if r_hi <= k_hi:
-            k_hi, k_high_name = r_hi, row.name
-    if k_lo <= k_hi:
-        lo, hi, low_name, high_name = k_lo, k_hi, k_low_name, k_high_name
-    elif kinematic:  # the arm cannot follow whatever γ̈: violate its rows the least
-        lo = hi = _least_violation(kinematic, lo, hi)
-        worst = _violations(kinematic, np.array([lo]))[:, 0]
-        dropped += [row.name for row, v in zip(kinematic, worst, strict=True) if v > 1e-12]
-        low_name = high_name = f"{kinematic[int(np.argmax(worst))].name} (violated)"
+    kinematic = slice(2, None)
+    if rows.c.size > 2:
+        r_lo, r_hi = _intervals(rows, kinematic)
+        i_lo, i_hi = int(np.argmax(r_lo)), int(np.argmin(r_hi))
+        k_lo, k_low_name = (r_lo[i_lo], names[2 + i_lo]) if r_lo[i_lo] >= lo else (lo, low_name)
+        k_hi, k_high_name = (r_hi[i_hi], names[2 + i_hi]) if r_hi[i_hi] <= hi else (hi, high_name)
+        if k_lo <= k_hi:
+            lo, hi, low_name, high_name = float(k_lo), float(k_hi), k_low_name, k_high_name
+        else:  # the arm cannot follow whatever γ̈: violate its rows the least
+            lo = hi = _least_violation(rows, kinematic, lo, hi)
+            worst = _row_violations(rows, kinematic, lo)
+            dropped += [names[2 + j] for j in np.flatnonzero(worst > 1e-12)]
+            low_name = high_name = f"{names[2 + int(np.argmax(worst))]} (violated)"
     choice, binding = hi, high_name
 
     def positions(s: np.ndarray) -> np.ndarray:
