@@ -6,9 +6,14 @@ Every source turns the arms' state into rows C q̇ <= u over the stacked 14 join
 - ``"learned"`` (A): the learned clearance d̂(features) of `controllers.sca_boundary`, one
   row, through the barrier below. ∇_q d̂ = J_fᵀ ∂d̂/∂f with the feature points' (36, 14)
   Jacobian J_f (the thesis' Σ_k J_{p_k}ᵀ ∂Γ/∂p_k).
-- ``"exact"`` (B): the exact minimum distance d of `app.self_collision`, one row through the
-  same barrier; ∇_q d = nᵀ(J_b - J_a) with the closest pair's witness-point Jacobians and
-  its unit normal n (a to b). It isolates the learning error of A.
+- ``"exact"`` (B): the exact pair distances d_i of `app.self_collision`, one row through the
+  same barrier on their soft minimum d_β = d_min - ln Σ_i exp(-β(d_i - d_min)) / β, whose
+  gradient Σ_i w_i nᵢᵀ(J_b - J_a) (w the softmax weights) blends the witness-point
+  Jacobians of the pairs near the minimum. It isolates the learning error of A. Deviation
+  (ours, measured): a row on the hard minimum alone switches between pairs that are nearly
+  as close, each step pushing one apart while the other closes, and 4 of 20 crossing runs
+  penetrated (-2.3 mm); the soft minimum is smooth, as the thesis' Γ is, and never larger
+  than d_min (by at most ln(k)/β for k tied pairs).
 - ``"pairs"`` (C): mink-style rows, one per close geom pair (mink's
   `CollisionAvoidanceLimit`): -nᵀ(J_b - J_a) q̇ <= gain (d - d_min) / dt for the pairs within
   ``d_min + detection`` of each other, the closest first, at most ``max_rows``.
@@ -79,6 +84,13 @@ class BarrierParams:
         return self.gain * math.log(max(gamma, self.clamp_gamma) - 1.0)
 
 
+SOFT_MINIMUM_SHARPNESS = 200.0
+"""β (1/m) of source B's soft minimum (ours): two tied pairs read 3.5 mm closer than they
+are, small against the 5 cm kept; pairs more than ln(1000)/β = 3.5 cm beyond the minimum
+weigh under 1e-3 and are left out."""
+SOFT_MINIMUM_CUTOFF = math.log(1000.0) / SOFT_MINIMUM_SHARPNESS
+
+
 @dataclasses.dataclass(frozen=True)
 class PairRowParams:
     """mink's collision rows (source C): its gain; d_min and the cap are ours."""
@@ -109,7 +121,8 @@ class CollisionRows(NamedTuple):
     clearance: float
     """The source's clearance (m): d̂ (A), the exact minimum (B, C); nan for ``off``."""
     gamma: float
-    """Γ = 1 + clearance / d_safe of the source (nan for ``off``)."""
+    """Γ = 1 + d / d_safe of the d the row uses: d̂ (A), the soft minimum (B), the exact
+    minimum (C); nan for ``off``."""
 
 
 class CollisionRowBuilder:
@@ -145,10 +158,6 @@ class CollisionRowBuilder:
         self.geometry = geometry
         if self.geometry is None and source in ("exact", "pairs"):
             self.geometry = ArmArmGeometry(model, self.arms)
-        self._dofs = np.concatenate(
-            [np.arange(arm.dof_adr.start, arm.dof_adr.stop) for arm in self.arms]
-        )
-        self._jac = np.zeros((3, model.nv))
 
     @property
     def max_rows(self) -> int:
@@ -162,10 +171,24 @@ class CollisionRowBuilder:
             clearance, gradient = self.learned_clearance(data)
             return self._barrier_row(clearance, gradient)
         if self.source == "exact":
-            closest = self.geometry.closest(data)
-            gradient = self._distance_gradient(data, closest, 0)
-            return self._barrier_row(float(closest.distance[0]), gradient)
+            minimum, soft, gradient = self.soft_minimum(data)
+            return self._barrier_row(soft, gradient)._replace(clearance=minimum)
         return self._pair_rows(data)
+
+    def soft_minimum(self, data: mujoco.MjData) -> tuple[float, float, np.ndarray]:
+        """The exact minimum distance, source B's soft minimum d_β and ∇_q d_β (14,)."""
+        minimum = self.geometry.minimum(data)
+        within = minimum + SOFT_MINIMUM_CUTOFF
+        pairs = self.geometry.distances(data, exact_within=within)
+        near = np.flatnonzero(pairs.exact & (pairs.distance < within))
+        subset = PairDistances(*(field[near] for field in pairs))
+        if not near.size:  # (the minimum's pair is always near; this only guards rounding)
+            subset = self.geometry.closest(data)
+        weights = np.exp(-SOFT_MINIMUM_SHARPNESS * (subset.distance - minimum))
+        total = float(weights.sum())
+        soft = minimum - math.log(total) / SOFT_MINIMUM_SHARPNESS
+        gradient = (weights / total) @ self.geometry.distance_jacobian(data, subset)
+        return minimum, soft, gradient
 
     def learned_clearance(self, data: mujoco.MjData) -> tuple[float, np.ndarray]:
         """d̂ and ∇_q d̂ (14,) from the feature points (Eq. 4.5.2d's ∇Γ up to 1/d_safe)."""
@@ -180,16 +203,6 @@ class CollisionRowBuilder:
         rhs = np.array([barrier.right_hand_side(gamma)])
         return CollisionRows(LinearInequalities(row, rhs), clearance, gamma)
 
-    def _distance_gradient(
-        self, data: mujoco.MjData, pairs: PairDistances, index: int
-    ) -> np.ndarray:
-        """∂d/∂q = nᵀ(J_b - J_a) at the witness points of pair ``index`` (14,)."""
-        jac = self._jac
-        mujoco.mj_jac(self.model, data, jac, None, pairs.point_b[index], int(pairs.body_b[index]))
-        row = pairs.normal[index] @ jac[:, self._dofs]
-        mujoco.mj_jac(self.model, data, jac, None, pairs.point_a[index], int(pairs.body_a[index]))
-        return row - pairs.normal[index] @ jac[:, self._dofs]
-
     def _pair_rows(self, data: mujoco.MjData) -> CollisionRows:
         p = self.pair_params
         pairs = self.geometry.distances(
@@ -197,11 +210,8 @@ class CollisionRowBuilder:
         )
         close = np.flatnonzero(pairs.distance < p.minimum_distance + p.detection_distance)
         close = close[np.argsort(pairs.distance[close])][: p.max_rows]
-        C = np.zeros((close.size, len(self._dofs)))
-        u = np.empty(close.size)
-        for k, index in enumerate(close):
-            distance = float(pairs.distance[index])
-            C[k] = -self._distance_gradient(data, pairs, index)
-            u[k] = p.gain * max(distance - p.minimum_distance, 0.0) / p.dt
+        subset = PairDistances(*(field[close] for field in pairs))
+        C = -self.geometry.distance_jacobian(data, subset)
+        u = p.gain * np.maximum(subset.distance - p.minimum_distance, 0.0) / p.dt
         clearance = float(np.min(pairs.distance))  # exact wherever below the detection range
         return CollisionRows(LinearInequalities(C, u), clearance, self.barrier.gamma(clearance))

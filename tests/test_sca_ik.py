@@ -10,6 +10,8 @@ import pytest
 
 from app.collision_rows import (
     COLLISION_SOURCES,
+    SOFT_MINIMUM_CUTOFF,
+    SOFT_MINIMUM_SHARPNESS,
     BarrierParams,
     CollisionRowBuilder,
     PairRowParams,
@@ -63,7 +65,9 @@ def test_barrier_keeps_the_level_gamma_two_at_the_kept_clearance() -> None:
     assert barrier.right_hand_side(0.5) == barrier.right_hand_side(1.2)
 
 
-def test_exact_distance_row_is_the_gradient_of_the_minimum_distance(close_arms, rng) -> None:
+def test_exact_row_is_the_gradient_of_the_soft_minimum_distance(close_arms, rng) -> None:
+    """Source B: the row is -∇Γᵀ of the soft minimum d_β of the exact pair distances, which
+    lies between d_min - ln(k)/β (k pairs kept) and d_min; the reported clearance is d_min."""
     sim = close_arms
     geometry = ArmArmGeometry(sim.model, sim.arms)
     builder = CollisionRowBuilder(sim.model, sim.arms, "exact", geometry=geometry)
@@ -75,17 +79,22 @@ def test_exact_distance_row_is_the_gradient_of_the_minimum_distance(close_arms, 
         rows = builder.build(sim.data)
         if not 0.0 < rows.clearance < 0.3:
             continue
+        minimum, soft, _ = builder.soft_minimum(sim.data)
+        assert rows.clearance == minimum == pytest.approx(geometry.minimum(sim.data))
+        pairs = geometry.distances(sim.data, exact_within=minimum + SOFT_MINIMUM_CUTOFF)
+        kept = int(np.sum(pairs.exact & (pairs.distance < minimum + SOFT_MINIMUM_CUTOFF)))
+        assert minimum - math.log(kept) / SOFT_MINIMUM_SHARPNESS - 1e-12 <= soft <= minimum
+        assert rows.gamma == pytest.approx(1 + soft / builder.barrier.safe_distance)
 
-        def distance(x: np.ndarray) -> float:
+        def soft_distance(x: np.ndarray) -> float:
             _set_q(sim, x)
-            return geometry.minimum(sim.data)
+            return builder.soft_minimum(sim.data)[1]
 
-        numeric = numeric_jacobian(distance, q, step=1e-6)
+        numeric = numeric_jacobian(soft_distance, q, step=1e-6)
         _set_q(sim, q)
-        # The row is -∇Γᵀ = -∇d / d_safe.
+        # The row is -∇Γᵀ = -∇d_β / d_safe.
         analytic = -rows.inequalities.C[0] * builder.barrier.safe_distance
         np.testing.assert_allclose(analytic, numeric, atol=1e-5)
-        assert rows.gamma == pytest.approx(1 + rows.clearance / builder.barrier.safe_distance)
         checked += 1
     assert checked >= 5
 
