@@ -353,8 +353,7 @@ class ContactController:
         jac = arm.jacobian()
         xd_measured = jac[:3] @ arm.qd
         touching, force = self.contact_force()
-        self._track_impacts(t, x, xd_measured, touching)
-        board = self.geometry()  # after the first touch may have measured the board
+        board = self._track_impacts(t, x, xd_measured, touching, self.geometry())
         plane, task = board.perceived_plane, board.points
         if norm3(x - self.x_d) > REPLAN_DISTANCE:  # pushed: restart from the arm
             self.x_d, self.v_d = x.copy(), xd_measured.copy()
@@ -422,9 +421,12 @@ class ContactController:
         """The tool's z axis along -N, keeping its current heading (minimal rotation)."""
         return aligning_rotation(R[:, 2], -normal) @ R
 
-    def _track_impacts(self, t: float, x: np.ndarray, v: np.ndarray, touching: bool) -> None:
+    def _track_impacts(
+        self, t: float, x: np.ndarray, v: np.ndarray, touching: bool, board: BoardGeometry
+    ) -> BoardGeometry:
+        """Count impacts, latch contact, note the first touch (which may measure the board)
+        and the arrival at x^l; returns the board's geometry after what the touch taught."""
         tel = self.telemetry
-        board = self.geometry()
         plane, true_plane = board.perceived_plane, board.true_plane
         normal = true_plane.normal
         height = true_plane.distance(x)
@@ -444,6 +446,7 @@ class ContactController:
                     if self.params.eta_bar > 0 and self.params.touch_sensing:
                         # the touch measures where the board is
                         self.surface_correction += plane.distance(x) - PRESS_DEPTH
+                        board = self.geometry()  # the perceived plane moved with it
         if not touching and self.was_in_contact:
             self.free_since, self.peak_height, self.left_at = t, height, x.copy()
         if touching:
@@ -454,7 +457,6 @@ class ContactController:
                 self.on_surface = False  # a real separation, not a flicker of the contact
             # The fastest approach over the last few steps (the step of contact is braked).
             self.approach_speed = min(float(normal @ v), 0.9 * self.approach_speed + 0.0)
-        board = self.geometry()  # the touch may have corrected the perceived plane
         leaving = self.params.modulation.objective == "leave" and not self.done
         if (
             leaving
@@ -467,6 +469,7 @@ class ContactController:
             self.done = True
             tel.departure = x.copy()
         self.was_in_contact = touching
+        return board
 
     # -- figures -------------------------------------------------------------------------------
     def figures(self) -> RunFigures:
