@@ -7,6 +7,8 @@ scripts a SHA-256 of every control step's joint state and command. Timings are n
 
 When a change of behaviour is meant (a fidelity fix), write the file again and say why in
 the commit: ``UPDATE_GOLDEN=1 .venv/bin/python -m pytest -q tests/test_behaviour_unchanged.py``.
+The last bits depend on the libraries and on the SIMD kernels OpenBLAS picks for the CPU, so
+the file records them (`platform`) and the test is skipped, saying why, on another platform.
 """
 
 from __future__ import annotations
@@ -17,7 +19,10 @@ import os
 from pathlib import Path
 from typing import Any
 
+import mujoco
+import numpy as np
 import pytest
+import scipy
 
 from app.contact_assessment import run_trial
 from app.recording import ScriptPlayer, parse_script
@@ -58,8 +63,18 @@ def scene_trace(name: str, seconds: float) -> str:
     return digest.hexdigest()
 
 
+def platform() -> dict[str, Any]:
+    """What the last bits depend on: the numerical libraries and this CPU's SIMD features."""
+    config = np.show_config(mode="dicts")
+    return {
+        "numpy": np.__version__, "scipy": scipy.__version__, "mujoco": mujoco.__version__,
+        "simd": config["SIMD Extensions"]["found"],
+    }  # fmt: skip
+
+
 def current() -> dict[str, Any]:
     return {
+        "platform": platform(),
         "contact_rows": {name: contact_row(name) for name in CONTACT_TRIALS},
         "scene_traces": {name: scene_trace(name, s) for name, s in SCENE_RUNS.items()},
     }
@@ -69,7 +84,10 @@ def current() -> dict[str, Any]:
 def golden() -> dict[str, Any]:
     if os.environ.get("UPDATE_GOLDEN"):
         GOLDEN.write_text(json.dumps(current(), indent=1) + "\n")
-    return json.loads(GOLDEN.read_text())
+    values = json.loads(GOLDEN.read_text())
+    if values["platform"] != platform():
+        pytest.skip(f"golden bits from {values['platform']}, this is {platform()}")
+    return values
 
 
 @pytest.mark.parametrize("name", sorted(CONTACT_TRIALS))
