@@ -5,6 +5,9 @@ from __future__ import annotations
 import json
 import math
 
+import pytest
+
+from app.bench.load import _slope_per_minute
 from app.cli import main
 
 KEYS = ("clients", "rtf_min", "rtf_median", "update_interval_ms_p99", "rss_growth_mb", "errors")
@@ -21,3 +24,12 @@ def test_bench_load_with_four_clients_reports_finite_figures_and_no_error(tmp_pa
     # Every client received scene updates for the whole run (30 Hz nominal: > 5 Hz each).
     assert figures["updates_received"] > 4 * 5 * 20
     assert figures["rtf_samples"] >= 35  # one per 0.5 s window
+
+
+def test_the_rss_trend_is_the_least_squares_slope_per_minute() -> None:
+    # 12 MB/min with a replay's 21 MB in the last sample: the trend, not the end value.
+    timeline = [[30.0 * i, 250.0 + 6.0 * i, 1.0] for i in range(10)]
+    assert _slope_per_minute(timeline) == pytest.approx(12.0)
+    timeline[-1][1] += 21.0
+    assert _slope_per_minute(timeline) == pytest.approx(12.0 + 21.0 * 4.5 / 82.5 * 2.0)
+    assert _slope_per_minute(timeline[:2]) is None

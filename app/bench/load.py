@@ -18,7 +18,9 @@ Measured after a warm-up (connections and first scene build are not the steady s
 - this process's CPU (100 % = one core) and RSS at the start and end, from /proc
   (psutil is not a dependency); ``rss_growth_mb`` is end minus after-warm-up;
 - the machine's 1-minute load average at the start and end (other work on the cores), and
-  a timeline of (seconds, RSS, RTF) every 30 s, to read a soak's trend;
+  a timeline of (seconds, RSS, RTF) every 30 s, to read a soak's trend, and the RSS trend
+  (``rss_slope_mb_per_min``, least squares over the timeline: the end value alone
+  includes whatever the last moment holds, e.g. a Compare replay's task);
 - errors: failures the server reported to its clients (``on_error``), physics-loop
   exceptions logged by the server, connections the server closed, frames a client could
   not decode, client processes that failed.
@@ -102,6 +104,15 @@ def _cpu_seconds() -> float:
 
 def _percentile(values: list[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
+
+
+def _slope_per_minute(timeline: list[list[float]]) -> float | None:
+    """RSS trend of a (s, RSS, RTF) timeline in MB/min (least squares), or None if it has
+    fewer than three points."""
+    if len(timeline) < 3:
+        return None
+    seconds, rss = np.array(timeline)[:, 0], np.array(timeline)[:, 1]
+    return float(np.polyfit(seconds / 60.0, rss, 1)[0])
 
 
 def _driver_plan(server: Any) -> DriverPlan:
@@ -257,7 +268,9 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
         load_start = os.getloadavg()[0]  # the machine's other work, for reading the figures
         reported.clear()
         end = wall0 + params.seconds
-        timeline: list[list[float]] = []
+        timeline: list[list[float]] = [
+            [0.0, round(rss_start, 1), server.app.runtime.realtime_factor]
+        ]
         while (now := time.monotonic()) < end:
             time.sleep(min(SAMPLE_PERIOD, end - now))
             rtf.append(server.app.runtime.realtime_factor)
@@ -307,6 +320,7 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
         "error_messages": errors[:20],
         "cpu_count": os.cpu_count(),
         "load_average_1min": [load_start, os.getloadavg()[0]],
+        "rss_slope_mb_per_min": _slope_per_minute(timeline),
         "timeline_s_rss_mb_rtf": timeline,
     }
 
