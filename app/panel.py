@@ -9,8 +9,8 @@ also disabled). That sync runs only when no command is waiting, so it never undo
 user's change on its way to the physics thread.
 
 Threads: the callbacks are coroutines, so viser runs them on its event loop, the one
-thread that may write to viser (app/server.py); the server calls `update` and
-`update_plots` on that loop too.
+thread that may write to viser (app/server.py). The physics thread reads a frame from the
+task between steps (`read`, `read_plots`) and the loop shows it.
 """
 
 from __future__ import annotations
@@ -176,58 +176,87 @@ class ScenePanel:
         )
 
     # -- refresh from the task ---------------------------------------------------------------------
-    def update(self, task: Task, quiet: bool) -> None:
-        """Overlays and status from the task; widgets and gizmos too when ``quiet`` (no
-        command waiting). Runs on viser's event loop while the physics thread waits."""
-        for status, handle in self._status:
-            handle.content = status.text(task)
+    def read(self, task: Task) -> Callable[[bool], None]:
+        """Everything the panel shows, read from the task now (on the physics thread, between
+        steps); the returned function puts it on the viser handles (on viser's event loop):
+        overlays and status always, widgets and gizmos when its argument ``quiet`` says no
+        command is waiting."""
+        status = [(handle, overlay.text(task)) for overlay, handle in self._status]
+        markers = []
         for sphere, handle in self._markers:
             position = sphere.position(task)
-            handle.visible = position is not None
-            if position is not None:
-                handle.position = tuple(position)
-                if sphere.color_of is not None:
-                    handle.color = sphere.color_of(task)
+            position = None if position is None else tuple(float(x) for x in position)
+            color = sphere.color_of(task) if position is not None and sphere.color_of else None
+            markers.append((handle, position, color))
+        lines = []
         for line, handle in self._lines:
             points = line.points(task)
-            visible = points is not None and len(points) > 1
-            handle.visible = visible
-            if visible:
+            segments = colors = None
+            if points is not None and len(points) > 1:
                 segments = np.stack([points[:-1], points[1:]], axis=1)
-                handle.points = segments
                 if line.color_of is not None:
                     color = np.array(line.color_of(task), dtype=np.uint8)
-                    handle.colors = np.broadcast_to(color, segments.shape).copy()
+                    colors = np.broadcast_to(color, segments.shape).copy()
+            lines.append((handle, segments, colors))
+        slabs = []
         for slab, handle in self._slabs:
             pose = slab.pose(task)
-            handle.visible = pose is not None
             if pose is not None:
                 centre, rotation, dimensions = pose
-                handle.position, handle.wxyz = tuple(centre), tuple(matrix_quaternion(rotation))
-                handle.dimensions = dimensions
-        if quiet:
-            self._sync(task)
+                pose = (tuple(centre), tuple(matrix_quaternion(rotation)), tuple(dimensions))
+            slabs.append((handle, pose))
+        widgets = [
+            (entry, self.widgets[entry.key], entry.get(task),
+             entry.enabled is not None and not entry.enabled(task))
+            for entry in self.scene.table
+        ]  # fmt: skip
+        gizmos = []
+        for name, (gizmo, handle) in self.gizmos.items():
+            position, rotation = gizmo.pose(task)
+            gizmos.append((name, handle, np.array(position), matrix_quaternion(rotation)))
 
-    def _sync(self, task: Task) -> None:
-        for entry in self.scene.table:
-            handle = self.widgets[entry.key]
-            value = entry.get(task)
+        def show(quiet: bool) -> None:
+            for handle, text in status:
+                handle.content = text
+            for handle, position, color in markers:
+                handle.visible = position is not None
+                if position is not None:
+                    handle.position = position
+                    if color is not None:
+                        handle.color = color
+            for handle, segments, colors in lines:
+                handle.visible = segments is not None
+                if segments is not None:
+                    handle.points = segments
+                    if colors is not None:
+                        handle.colors = colors
+            for handle, pose in slabs:
+                handle.visible = pose is not None
+                if pose is not None:
+                    handle.position, handle.wxyz, handle.dimensions = pose
+            if quiet:
+                self._sync(widgets, gizmos)
+
+        return show
+
+    def _sync(self, widgets, gizmos) -> None:
+        for entry, handle, value, disabled in widgets:
             if not _same(handle.value, value):
                 handle.value = bool(value) if isinstance(entry, Flag) else value
-            handle.disabled = entry.enabled is not None and not entry.enabled(task)
-        for name, (gizmo, handle) in self.gizmos.items():
+            handle.disabled = disabled
+        for name, handle, position, wxyz in gizmos:
             if name in self._dragging:
                 continue
-            position, rotation = gizmo.pose(task)
-            wxyz = matrix_quaternion(rotation)
             if np.abs(np.asarray(handle.position) - position).max() > 1e-6 or (
                 min(np.abs(np.asarray(handle.wxyz) - wxyz).max(),
                     np.abs(np.asarray(handle.wxyz) + wxyz).max()) > 1e-6
             ):  # fmt: skip
                 handle.position, handle.wxyz = tuple(position), tuple(wxyz)
 
-    def update_plots(self, task: Task, window: float) -> None:
-        """The last ``window`` seconds of each plot, decimated to about PLOT_POINTS."""
+    def read_plots(self, task: Task, window: float) -> Callable[[], None]:
+        """The last ``window`` seconds of each plot, decimated to about PLOT_POINTS, read now;
+        the returned function sends them (as `read`)."""
+        updates = []
         for plot, handle in self.plots.values():
             data = plot.history(task)
             if len(data) == 0:
@@ -236,8 +265,15 @@ class ScenePanel:
             data = data[:: max(1, len(data) // PLOT_POINTS)]
             columns = [data[:, s.column] for s in plot.series]
             low, high = y_limits(np.concatenate(columns), plot.min_span, plot.y_range)
-            handle.data = (data[:, 0], *(np.where(np.isfinite(c), c, 0.0) for c in columns))
-            handle.scales = {"x": Scale(time=False, auto=True), "y": Scale(range=(low, high))}
+            series = (data[:, 0].copy(), *(np.where(np.isfinite(c), c, 0.0) for c in columns))
+            updates.append((handle, series, (low, high)))
+
+        def show() -> None:
+            for handle, series, y_range in updates:
+                handle.data = series
+                handle.scales = {"x": Scale(time=False, auto=True), "y": Scale(range=y_range)}
+
+        return show
 
     def remove(self) -> None:
         self.folder.remove()

@@ -13,8 +13,8 @@ whose waiter deque the loop mutates as it waits: "deque mutated during iteration
 viser runs synchronous callbacks on a thread pool, so every callback here is a coroutine
 (viser runs those on its loop; they only validate, queue commands and answer the sender).
 One physics thread applies the commands and steps the simulation; about 30 times a second
-it hands the drawing (poses, overlays, plots, readout) to the loop and waits for it, so the
-drawing reads a simulation that is not moving.
+it reads a frame between steps (poses, overlays, plots, readout: copies) and hands it to
+the loop without waiting, so the physics never waits for the network.
 
 Memory: a task holds MuJoCo's native memory (~21 MB for the catch scene) that Python's
 cyclic collector does not weigh; tasks that end up in reference cycles (the catch scene's
@@ -41,7 +41,6 @@ import collections
 import concurrent.futures
 import ctypes
 import dataclasses
-import functools
 import gc
 import logging
 import platform
@@ -86,8 +85,9 @@ GC_PERIOD = 1.0
 """s between the physics loop's collections of cyclic garbage (ours: a discarded task's
 native memory comes back within a second; with the long-lived objects frozen it costs µs)."""
 LOOP_TIMEOUT = 10.0
-"""s the physics thread waits for viser's event loop to draw a frame before it gives up on
-that frame (ours: far beyond any frame; only a stopped loop takes this long)."""
+"""s a thread waits for viser's event loop to run a call (a scene build, a notification)
+before it gives up on it (ours: far beyond any scene build; only a stopped loop takes this
+long)."""
 PLOT_WINDOWS = {"2 s": 2.0, "5 s": 5.0, f"{HISTORY_SECONDS:g} s": HISTORY_SECONDS}
 """The plots' time windows (ours: an impact, a throw or touch, and all the tasks keep)."""
 
@@ -131,6 +131,9 @@ class DemoServer:
         self.panel: ScenePanel | None = None
         self._spring_line = None
         self.frames_rendered = 0
+        self.frames_dropped = 0
+        self._frame_shown = threading.Event()
+        self._frame_shown.set()
         self.recorder: LiveRecorder | None = None
         self.last_recording = b""
         self._recording_client: viser.ClientHandle | None = None
@@ -466,30 +469,87 @@ class DemoServer:
                 except ValueError as error:
                     self._notify(event.client, "Invalid drag", str(error))
 
-    def _render(self) -> None:
-        task = self.task
-        assert self._mj_scene is not None and self.panel is not None
-        self._mj_scene.update_from_mjdata(task.sim.data)
-        grab = task.sim.grab_point()
-        if grab is None:
-            self._spring_line.visible = False
-        else:
-            assert task.sim.spring is not None
-            self._spring_line.points = np.array([[grab, task.sim.spring.target]])
-            self._spring_line.visible = True
-        self.panel.update(task, quiet=self.app.commands.empty())
-        self.frames_rendered += 1
+    def _read_frame(self, render: bool, plot: bool, readout: bool) -> Callable[[], None]:
+        """What this frame shows, read from the simulation now (physics thread, between
+        steps); the returned function sends it (event loop)."""
+        shows = []
+        if render:
+            shows.append(self._read_scene())
+        if plot:
+            assert self.panel is not None
+            shows.append(self.panel.read_plots(self.task, self.plot_seconds))
+        if readout:
+            shows.append(self._read_readout())
 
-    def _update_readout(self) -> None:
+        def show() -> None:
+            for part in shows:
+                part()
+
+        return show
+
+    def _read_scene(self) -> Callable[[], None]:
+        task, mj_scene, spring_line, panel = (
+            self.task,
+            self._mj_scene,
+            self._spring_line,
+            self.panel,
+        )
+        assert mj_scene is not None and panel is not None
+        data, model = task.sim.data, task.sim.model
+        xpos, xmat = data.xpos.copy()[None], data.xmat.reshape(-1, 3, 3).copy()[None]
+        mocap = (data.mocap_pos.copy()[None], data.mocap_quat.copy()[None]) if model.nmocap else ()
+        grab = task.sim.grab_point()
+        spring = None
+        if grab is not None:
+            assert task.sim.spring is not None
+            spring = np.array([[grab, task.sim.spring.target]])
+        show_panel = panel.read(task)
+
+        def show() -> None:
+            mj_scene.update_from_arrays(xpos, xmat, *mocap)
+            if spring is not None:
+                spring_line.points = spring
+            spring_line.visible = spring is not None
+            show_panel(self.app.commands.empty())  # on the loop: no callback in between
+            self.frames_rendered += 1
+
+        return show
+
+    def _read_readout(self) -> Callable[[], None]:
         runtime = self.app.runtime
         state = "paused" if runtime.paused else f"{runtime.speed:g}x"
         digits = 3 if runtime.paused else 2  # paused: the millisecond a Step advances
-        self.readout.content = (
+        text = (
             f"t = {self.task.sim.time:.{digits}f} s · {state} · "
             f"real-time factor {runtime.realtime_factor:.2f}"
         )
         fault = self.app.fault
-        self.fault_text.content = "" if fault is None else f"⚠ **{fault}** — press **Reset**."
+        fault_text = "" if fault is None else f"⚠ **{fault}** — press **Reset**."
+
+        def show() -> None:
+            self.readout.content = text
+            self.fault_text.content = fault_text
+
+        return show
+
+    def _send_frame(self, show: Callable[[], None]) -> None:
+        """Hand a frame to viser's loop without waiting for it. While the loop has not shown
+        the previous frame, a new one is dropped (``frames_dropped``): a busy loop shows
+        fewer, current frames instead of a growing queue of old ones."""
+        if not self._frame_shown.is_set():
+            self.frames_dropped += 1
+            return
+        self._frame_shown.clear()
+
+        def run() -> None:
+            try:
+                show()
+            except Exception:
+                log.exception("drawing failed; the frame is skipped")
+            finally:
+                self._frame_shown.set()
+
+        self.server.get_event_loop().call_soon_threadsafe(run)
 
     # -- the physics loop --------------------------------------------------------------------
     def _loop(self) -> None:
@@ -514,23 +574,13 @@ class DemoServer:
                 next_readout = now + 1.0 / READOUT_HZ
             if render or plot or readout:
                 try:  # a frame that fails to draw is skipped: the simulation is not touched
-                    self._on_loop(functools.partial(self._draw, render, plot, readout))
+                    self._send_frame(self._read_frame(render, plot, readout))
                 except Exception:
                     log.exception("drawing failed; the frame is skipped")
             if now >= next_collect:
                 next_collect = now + GC_PERIOD
                 gc.collect()
             time.sleep(min(self.app.runtime.time_to_next_step(), 0.005))
-
-    def _draw(self, render: bool, plot: bool, readout: bool) -> None:
-        """One frame's viser updates (on the event loop, the simulation waiting)."""
-        if render:
-            self._render()
-        if plot:
-            assert self.panel is not None
-            self.panel.update_plots(self.task, self.plot_seconds)
-        if readout:
-            self._update_readout()
 
     # -- the Record button --------------------------------------------------------------------
     def _handle_recording(self) -> None:

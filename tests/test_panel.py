@@ -173,7 +173,7 @@ def test_the_plot_window_selects_how_much_history_is_shown() -> None:
             task.sim.step()
         spans = {}
         for label, seconds in PLOT_WINDOWS.items():
-            panel.update_plots(task, seconds)
+            panel.read_plots(task, seconds)()
             t = panel.plots["distance"][1].data[0]
             spans[label] = t[-1] - t[0]
         assert spans["2 s"] == pytest.approx(2.0, abs=0.05)

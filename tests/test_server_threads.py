@@ -121,3 +121,26 @@ def test_cyclic_garbage_is_freed_within_a_collection_period() -> None:
         # The long-lived objects are frozen: a full collection visits a small share.
         assert len(gc.get_objects()) < 0.2 * gc.get_freeze_count()
     assert gc.get_freeze_count() == 0  # stopped: everything may be freed again
+
+
+def test_a_busy_event_loop_does_not_stop_the_simulation() -> None:
+    """The physics thread reads each frame and hands it over without waiting: a loop busy
+    with the network drops frames, the simulation goes on."""
+    with serving("reach") as demo:
+        assert wait_for(lambda: demo.frames_rendered > 3)
+        busy, release = threading.Event(), threading.Event()
+
+        def hold_the_loop() -> None:
+            busy.set()
+            release.wait(10.0)
+
+        demo.server.get_event_loop().call_soon_threadsafe(hold_the_loop)
+        try:
+            assert busy.wait(5.0)
+            t0, dropped = demo.task.sim.time, demo.frames_dropped
+            assert wait_for(lambda: demo.task.sim.time > t0 + 0.3)
+            assert demo.frames_dropped > dropped
+        finally:
+            release.set()
+        frames = demo.frames_rendered
+        assert wait_for(lambda: demo.frames_rendered > frames + 3)
