@@ -10,7 +10,7 @@ recorded and solved again by our exact step and by scipy's COBYLA (the thesis' s
 there with a 1 ms budget) in the same process, so their ratio is fair. Figures are
 medians.
 
-Run: ``compliant-ds bench catch --json benchmarks/results/catch.json``.
+Run: ``compliant-ds bench catch --throws 3 --repeats 3 --json benchmarks/results/bench_catch.json``.
 """
 
 from __future__ import annotations
