@@ -174,22 +174,22 @@ class DemoServer:
         return self.app.task
 
     # -- threads and memory ---------------------------------------------------------------
-    def _on_loop(self, draw: Callable[[], object]) -> object:
-        """Run ``draw`` on viser's event loop and wait for its result (at once when called
-        on the loop): the one way this server writes to viser."""
+    def _on_loop(self, call: Callable[[], object]) -> object:
+        """Run ``call`` on viser's event loop and wait for its result (at once when called
+        on the loop): with the frames of `_send_frame`, the way this server writes to viser."""
         loop = self.server.get_event_loop()
         try:
             on_loop = asyncio.get_running_loop() is loop
         except RuntimeError:  # no loop runs in this thread
             on_loop = False
         if on_loop:
-            return draw()
+            return call()
         done: concurrent.futures.Future = concurrent.futures.Future()
 
         def run() -> None:
             if done.set_running_or_notify_cancel():
                 try:
-                    done.set_result(draw())
+                    done.set_result(call())
                 except BaseException as error:  # handed to the waiting thread
                     done.set_exception(error)
 
