@@ -56,7 +56,6 @@ from app.dual_objects import (
     MarkerCapture,
     MarkerCaptureParams,
     MarkerMeasurement,
-    Motion,
     Walk,
     ball_throw,
     box_walk,
@@ -65,6 +64,7 @@ from app.dual_objects import (
     handover,
     rod_throw,
 )
+from app.dual_trial import TrialSpec
 from app.perception import MotionCaptureParams
 from app.scene_builder import PEDESTAL_HEIGHT, ArmPlacement
 from app.statistics import wilson_interval
@@ -96,19 +96,6 @@ DT = 0.002  # s, the 500 Hz control period
 FIG_4_12_SHARES = (0.0, 0.2, 0.4, 0.6, 0.8)  # (ours) the thesis plots the share on its x axis
 FIG_4_20_SHARES = (0.0, 0.3, 0.6, 0.85)  # up to 85 % (§4.6.2.2)
 BOX_SPEEDS = FIG_4_20_SPEEDS
-
-
-@dataclasses.dataclass(frozen=True)
-class TrialSpec:
-    scenario: str
-    object: str
-    setup: str
-    motion: Motion
-    params: DualParams
-    capture: MarkerCaptureParams
-    tolerance: float  # m
-    max_time: float  # s
-    cell: dict[str, Any]
 
 
 def _bases(setup: str) -> np.ndarray:

@@ -25,12 +25,13 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from app.dual_objects import OBJECTS, Flight, Walk, box_walk
+from app.dual_trial import TrialSpec
 from app.tasks.dual import (
     GRASP_DISTANCE,
     DualSceneParams,
@@ -38,9 +39,6 @@ from app.tasks.dual import (
     layout_bases,
     layout_collision_source,
 )
-
-if TYPE_CHECKING:
-    from app.dual_assessment import TrialSpec
 
 STILL_S = 4.0
 """s the object may stand still before a trial that has not grasped it ends (as the
@@ -195,7 +193,6 @@ WALK_IN_SETTLE_S = 6.0
 def walk_in_trial(seed: int, settings: Mapping[str, object]) -> dict[str, Any]:
     """A sweep's trial of the `dual` scene: the box walked in (§4.6.1.2) with the scene's
     parameters and a cell's settings (its table keys → values) applied through the table."""
-    from app.dual_assessment import TrialSpec
     from app.scenes.dual import DUAL
     from app.trial_settings import apply_settings
 
