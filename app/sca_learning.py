@@ -19,26 +19,34 @@ keyframe (the features do not see them).
 
 Fitting. A tanh MLP (scikit-learn's ``MLPRegressor``, Adam) regresses min(d, clip)/clip from
 standardised features (deviation from the authors' RBF SVM on two labels, see
-`controllers.sca_boundary`). The data split in three: fit, calibration, test. The margin is
-the largest prediction on a calibration configuration that collides, so no calibration
-collision is predicted clear; the test split then reports how many colliding
-configurations the conservative model still calls clear (false-clear) and the regression
-error where the true clearance is below 15 cm.
+`controllers.sca_boundary`), in two stages (ours): 60 epochs at 1e-3, then 30 more from
+those weights at 1e-4; samples beyond the 15-cm error band weigh a quarter. The data split
+in three: fit (60 %), calibration (30 %), test (10 %). The margin is the largest prediction
+on a calibration configuration that collides, so no calibration collision is predicted
+clear, and a fresh collision is called clear with a probability of about 1/(calibration
+collisions + 1); the calibration split is three times the test split so that the expected
+false-clear count on the test split is about a third (with 10 % and 10 % it was about one:
+5 of 1243 for the model shipped before). The test split reports the false-clear count and
+the regression error where the true clearance is below 15 cm.
 
 Measured (the shipped model, ``compliant-ds learn sca-boundary``: 80k samples, seed 0):
 76 % of samples within 0.2 m of contact, 16 % colliding (uniform sampling: about 1 %
-within 0.2 m). Time against the 15-min target, on the shared 2-core machine: sampling
-575 s + fitting 432 s at a load of about 10 (first run, 17 min); the final code reran it
-to the same model (weights equal to 1e-15) in 414 s + 737 s at a load of 13–16 (19 min).
+within 0.2 m). Time against the 15-min target on the shared 2-core machine, with BLAS on
+one thread (`single_threaded_blas`): sampling 69 s + fitting 16 s at a 1-min load of
+3.7–2.5, and 125 s + 31 s at 4.1–5.1 for the rerun that wrote the asset (same weights
+bit for bit). Before, with two BLAS threads, the same 80k took 414–575 s + 432–737 s
+(17–19 min) at loads of 10–16: most of it threads spinning for busy cores.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime
 import functools
 import hashlib
 import logging
+import os
 import time
 import warnings
 from collections.abc import Sequence
@@ -111,21 +119,28 @@ class SamplerParams:
 class TrainingParams:
     """The MLP fit (ours): a small net that evaluates in microseconds and fits in minutes."""
 
-    hidden: tuple[int, ...] = (64, 64)
-    epochs: int = 40  # Adam passes over the fit split: with 80k samples ≈ 6 min here
+    hidden: tuple[int, ...] = (64, 64)  # 2×128 and 3×128 fitted no better (module docstring)
+    epochs: int = 60  # Adam passes at ``learning_rate`` over the fit split
+    fine_epochs: int = 30  # then passes at ``fine_learning_rate`` (0: none)
     batch_size: int = 256
     learning_rate: float = 1e-3
+    fine_learning_rate: float = 1e-4
     l2: float = 1e-6
-    calibration_share: float = 0.1
+    far_weight: float = 0.25
+    """Loss weight of samples whose clearance is beyond `ERROR_BAND` (the rest weigh 1): the
+    boundary is used near contact, the far region is mostly the flat clip."""
+    calibration_share: float = 0.3
     test_share: float = 0.1
 
     def __post_init__(self) -> None:
-        if not self.hidden or min(self.hidden) < 1 or self.epochs < 1:
+        if not self.hidden or min(self.hidden) < 1 or self.epochs < 1 or self.fine_epochs < 0:
             raise ValueError("hidden layers and epochs must be positive")
         if not (self.calibration_share > 0 and self.test_share > 0):
             raise ValueError("calibration_share and test_share must be positive")
         if self.calibration_share + self.test_share >= 0.5:
             raise ValueError("calibration and test splits must leave most data for the fit")
+        if not 0.0 < self.far_weight <= 1.0:
+            raise ValueError(f"far_weight must lie in (0, 1], got {self.far_weight}")
 
 
 class TwoArmModel:
@@ -247,6 +262,16 @@ class ConfigurationSampler:
         return q[order], distances[order], features[order]
 
 
+def single_threaded_blas() -> contextlib.AbstractContextManager:
+    """BLAS and OpenMP on one thread while sampling and fitting (ours, measured): on the
+    shared 2-core machine at a load of 6–8, two OpenBLAS threads made one Adam epoch over
+    64k samples take 7.8 s instead of 0.38 s (spinning threads fighting for busy cores), and
+    the sampler's small numpy operations slowed down likewise."""
+    from threadpoolctl import threadpool_limits  # scikit-learn's dependency; learning only
+
+    return threadpool_limits(1)
+
+
 def asset_digests(variant: str) -> dict[str, str]:
     """SHA-256 of the MJCF files whose geometry the boundary learns (arm and hand)."""
     names = (f"{variant}.xml", "hand.xml")
@@ -311,24 +336,37 @@ def fit_boundary(
     scale = features[fit].std(axis=0)
     scale[scale < 1e-9] = 1.0  # constant features (both arms' base and shoulder points)
     target = np.minimum(distances, CLEARANCE_CLIP) / CLEARANCE_CLIP
+    weight = np.where(distances < ERROR_BAND, 1.0, params.far_weight)
     mlp = MLPRegressor(
         hidden_layer_sizes=params.hidden,
         activation="tanh",
         solver="adam",
         alpha=params.l2,
         batch_size=params.batch_size,
-        learning_rate_init=params.learning_rate,
-        max_iter=params.epochs,
         shuffle=True,
         tol=0.0,  # run every epoch: the budget is the epoch count
-        n_iter_no_change=params.epochs + 1,
         random_state=seed,
     )
+    x_fit = (features[fit] - mean) / scale
+    stages = [
+        (params.learning_rate, params.epochs),
+        (params.fine_learning_rate, params.fine_epochs),
+    ]
     start = time.perf_counter()
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), single_threaded_blas():
         # The epoch budget ends the fit on purpose.
         warnings.simplefilter("ignore", ConvergenceWarning)
-        mlp.fit((features[fit] - mean) / scale, target[fit])
+        for stage, (rate, epochs) in enumerate(stages):
+            if not epochs:
+                continue
+            # A warm start keeps the weights and starts a fresh Adam at the new rate.
+            mlp.set_params(
+                warm_start=stage > 0,
+                learning_rate_init=rate,
+                max_iter=epochs,
+                n_iter_no_change=epochs + 1,
+            )
+            mlp.fit(x_fit, target[fit], sample_weight=weight[fit])
     fit_seconds = time.perf_counter() - start
     unmargined = SCABoundary(mlp.coefs_, mlp.intercepts_, mean, scale, CLEARANCE_CLIP, 0.0)
     margin = conservative_margin(unmargined, distances[calibration], features[calibration])
@@ -339,7 +377,7 @@ def fit_boundary(
         "calibration_samples": len(calibration),
         "calibration_colliding": int(collided.sum()),
         "fit_seconds": round(fit_seconds, 1),
-        "epochs": int(mlp.n_iter_),
+        "epochs": params.epochs + params.fine_epochs,
         "final_loss": float(mlp.loss_),
         "margin_m": margin,
         "test": held_out_report(boundary, distances[test], features[test]),
@@ -360,8 +398,10 @@ def learn_sca_boundary(
     scene = scene or TwoArmModel()
     sampler = ConfigurationSampler(scene, sampler_params)
     rng = np.random.default_rng(seed)
+    load_before = os.getloadavg()[0]
     start = time.perf_counter()
-    _, distances, features = sampler.sample(samples, rng)
+    with single_threaded_blas():
+        _, distances, features = sampler.sample(samples, rng)
     sampling_seconds = time.perf_counter() - start
     log.info("sampled %d configurations in %.0f s", samples, sampling_seconds)
     boundary, report = fit_boundary(distances, features, training, seed)
@@ -382,6 +422,8 @@ def learn_sca_boundary(
         "training": dataclasses.asdict(training),
         **report,
     }
+    # The machine is shared: the 1-min load average next to the times (before, after).
+    provenance["load_average_1min"] = [round(load_before, 2), round(os.getloadavg()[0], 2)]
     boundary.provenance = provenance
     if path is not None:
         boundary.save(path)

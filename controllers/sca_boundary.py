@@ -16,16 +16,28 @@ and to the QP row (4.5.2d) is the IK's business.
 Network: x̂ = (F − mean) / scale; h₁ = tanh(W₁x̂ + b₁); …; y = clip · (W_L h + b_L);
 clearance = y − margin. The gradient is back-propagated analytically.
 
-Measured for the shipped ``assets/sca_boundary.npz`` (80k samples, seed 0, 2×64; its
-provenance holds the rest): held-out error below 15 cm 2.7 cm mean (p95 6.6 cm), margin
-9.1 cm; 5 of 1243 held-out collisions (and 1 of 635 fresh ones, 1 mm deep) still come out
-clear. Value and gradient: 12–17 µs median on the shared, loaded machine. Part of the error
-is the authors' features: none of an arm's six points moves with q₇ (the end-effector
-point, the palm centre, lies on joint 7's axis), so they cannot see the hands' roll, and
-turning both hands alone changes the clearance by 3.4 cm on average (p95 9.1 cm) at
-identical features. Most of it is the fit's: on a 10k-sample trial a seventh point per arm
-off that axis (42-D) lowered the error only from 2.76 to 2.52 cm, and 80k samples instead
-of 10k from 2.76 to 2.67 cm.
+Measured for the shipped ``assets/sca_boundary.npz`` (its provenance holds the rest, the
+figures in `app.sca_learning`): test error below 15 cm 2.48 cm mean (p95 6.0 cm), margin
+10.6 cm, none of the 1226 test collisions called clear. On 200k fresh configurations
+(sampler seed 12): 2.59 cm, and 12 of 31 157 collisions called clear (0.04 %, the deepest
+1.0 cm; the model shipped before: 2.71 cm, 107 = 0.34 %, 2.0 cm): a margin learned on a
+finite set bounds the rate, it cannot make it zero. Value and gradient: 12–17 µs median on
+the shared, loaded machine (2×128 would cost ~15 µs).
+
+Where the error comes from (the shipped model on those 200k fresh configurations, issue 12):
+it is flat across clearance bands (2.5 cm when colliding, 2.5, 2.5 and 2.8 cm from 0 to 5,
+10 and 15 cm) and across the pair types that realise the minimum (hand–hand 2.7 cm,
+hand–link 2.5, link–link 2.4), and in every trial below (40k samples, 4k held out) the
+training error equalled the held-out one (2.3–2.5 cm): the fit, not generalisation, sets the
+floor. None of the authors' six points moves with q₇ (the end-effector point, the palm
+centre, lies on joint 7's axis) and turning both hands alone changes the clearance by 3.4 cm
+on average, yet a seventh point per arm on the palm's finger edge (42-D, all of q visible)
+lowered the error only from 2.63 to 2.54 cm (40 epochs), 2.60 to 2.46 cm (150). Neither did
+width or depth (2×128, 3×128: 2.43–2.54 cm), pairwise point distances as extra inputs
+(2.39–2.54 cm), full-batch L-BFGS (2.36 cm, 6 min) nor more data (50k → 180k: 2.54 → 2.47
+cm; with 2×128 2.46 cm). What did: a second Adam stage at a tenth of the rate and a quarter
+weight on the far samples (2.63 → 2.46 cm). The 36 features stay, so every reader of
+`app.sca_features` keeps working.
 """
 
 from __future__ import annotations

@@ -21,6 +21,7 @@ from app.sca_learning import (
     TwoArmModel,
     asset_digests,
     conservative_margin,
+    fit_boundary,
     held_out_report,
     learn_sca_boundary,
 )
@@ -172,3 +173,28 @@ def test_shipped_boundary_is_conservative_on_fresh_configurations(two_arm_model)
     clear = boundary.value(features) > 0
     assert np.all(distances[clear] > -0.005)  # a configuration called clear never overlaps deeply
     assert report["mae_below_15cm_m"] < 0.03
+
+
+def test_training_params_reject_bad_schedules_and_weights() -> None:
+    for bad in ({"fine_epochs": -1}, {"far_weight": 0.0}, {"far_weight": 1.5}, {"epochs": 0}):
+        with pytest.raises(ValueError):
+            TrainingParams(**bad)
+    with pytest.raises(ValueError, match="most data"):
+        TrainingParams(calibration_share=0.4, test_share=0.1)
+
+
+def test_fine_stage_continues_the_fit_and_lowers_the_held_out_error() -> None:
+    """The second Adam stage starts from the first stage's weights (a warm start, not a
+    refit): on a smooth synthetic clearance it must lower the held-out error."""
+    rng = np.random.default_rng(7)
+    features = rng.normal(size=(3000, N_FEATURES))
+    distances = 0.1 * np.tanh(features[:, 0] * features[:, 1]) + 0.05 * features[:, 2] + 0.05
+    coarse, coarse_report = fit_boundary(
+        distances, features, TrainingParams(hidden=(16,), epochs=15, fine_epochs=0), seed=1
+    )
+    fine, fine_report = fit_boundary(
+        distances, features, TrainingParams(hidden=(16,), epochs=15, fine_epochs=15), seed=1
+    )
+    assert fine_report["epochs"] == 30 and coarse_report["epochs"] == 15
+    assert fine_report["test"]["mae_below_15cm_m"] < coarse_report["test"]["mae_below_15cm_m"]
+    assert not np.allclose(fine.weights[0], coarse.weights[0])
