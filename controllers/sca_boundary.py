@@ -21,8 +21,8 @@ figures in `app.sca_learning`): test error below 15 cm 2.48 cm mean (p95 6.0 cm)
 10.6 cm, none of the 1226 test collisions called clear. On 200k fresh configurations
 (sampler seed 12): 2.59 cm, and 12 of 31 157 collisions called clear (0.04 %, the deepest
 1.0 cm; the model shipped before: 2.71 cm, 107 = 0.34 %, 2.0 cm): a margin learned on a
-finite set bounds the rate, it cannot make it zero. Value and gradient: 12–17 µs median on
-the shared, loaded machine (2×128 would cost ~15 µs).
+finite set bounds the rate, it cannot make it zero. Value and gradient: 11.6 µs median
+(`bench sca`, load 5.1; 2×128 would cost ~15 µs).
 
 Where the error comes from (the shipped model on those 200k fresh configurations, issue 12):
 it is flat across clearance bands (2.5 cm when colliding, 2.5, 2.5 and 2.8 cm from 0 to 5,
@@ -33,7 +33,7 @@ floor. None of the authors' six points moves with q₇ (the end-effector point, 
 centre, lies on joint 7's axis) and turning both hands alone changes the clearance by 3.4 cm
 on average, yet a seventh point per arm on the palm's finger edge (42-D, all of q visible)
 lowered the error only from 2.63 to 2.54 cm (40 epochs), 2.60 to 2.46 cm (150). Neither did
-width or depth (2×128, 3×128: 2.43–2.54 cm), pairwise point distances as extra inputs
+width or depth (2×128, 3×128, 2×256: 2.42–2.54 cm), pairwise point distances as extra inputs
 (2.39–2.54 cm), full-batch L-BFGS (2.36 cm, 6 min) nor more data (50k → 180k: 2.54 → 2.47
 cm; with 2×128 2.46 cm). What did: a second Adam stage at a tenth of the rate and a quarter
 weight on the far samples (2.63 → 2.46 cm). The 36 features stay, so every reader of
