@@ -110,8 +110,17 @@ def test_an_exception_in_a_trial_is_raised_with_its_traceback_and_workers_stop()
     assert _no_workers_left()
 
 
+@pytest.fixture
+def python_ctrl_c():
+    """Python's own SIGINT handler, as a fresh `compliant-ds` process has it: a library an
+    earlier test ran in this process may have replaced it (the suite's order showed it)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 @pytest.mark.parametrize("workers", [1, 2])
-def test_ctrl_c_stops_the_run_and_the_finished_rows_were_reported(workers) -> None:
+def test_ctrl_c_stops_the_run_and_the_finished_rows_were_reported(workers, python_ctrl_c) -> None:
     seen: list[dict] = []
 
     def listener(row: dict) -> None:
