@@ -112,8 +112,9 @@ def test_an_exception_in_a_trial_is_raised_with_its_traceback_and_workers_stop()
 
 @pytest.fixture
 def python_ctrl_c():
-    """Python's own SIGINT handler, as a fresh `compliant-ds` process has it: a library an
-    earlier test ran in this process may have replaced it (the suite's order showed it)."""
+    """Python's own SIGINT handler, as a `compliant-ds` started from a terminal has it: a
+    test run started as a shell's background job inherits SIGINT ignored, and Python then
+    keeps it ignored."""
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     yield
     signal.signal(signal.SIGINT, previous)
