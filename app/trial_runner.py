@@ -27,6 +27,7 @@ import collections
 import contextlib
 import contextvars
 import dataclasses
+import gc
 import logging
 import multiprocessing
 import multiprocessing.connection
@@ -104,11 +105,21 @@ def run_trials(
 
         if workers == 1 or len(jobs) <= 1:
             for index, job in enumerate(jobs):
-                finish(index, trial(job))
+                finish(index, _collected(trial, job))
         else:
             with _WorkerPool(trial, min(workers, len(jobs))) as pool:
                 pool.run(jobs, finish)
     return rows  # type: ignore[return-value]  # every index was finished
+
+
+def _collected(trial: Callable[[Any], Row], job: Any) -> Row:
+    """``trial(job)``, then a garbage collection: a trial's task and simulation refer to each
+    other (the simulation calls the task's controller), so their MuJoCo buffers (about
+    21 MB native per catch task) would otherwise wait for a rare full collection."""
+    try:
+        return trial(job)
+    finally:
+        gc.collect()
 
 
 def _serve(connection: multiprocessing.connection.Connection, trial: Callable) -> None:
@@ -118,7 +129,7 @@ def _serve(connection: multiprocessing.connection.Connection, trial: Callable) -
     while (message := connection.recv()) is not None:
         index, job = message
         try:
-            result = (index, True, trial(job))
+            result = (index, True, _collected(trial, job))
         except Exception:
             result = (index, False, traceback.format_exc())
         connection.send(result)

@@ -9,7 +9,9 @@ import pytest
 
 from app.catch_assessment import run_trial
 from app.catch_impact import FAILURE_CAUSES
+from app.catch_trial import catch_task, settle
 from app.cli import main
+from app.scenes.catch import compare_last_throw
 from app.server import DemoServer
 from app.tasks.catch import CatchTask
 from app.thrown_objects import OBJECTS, ballistic_throw
@@ -123,3 +125,17 @@ def test_bench_catch_reports_the_step_costs(tmp_path) -> None:
         "cobyla_softness_step_us_median",
     ):
         assert figures[key] > 0
+
+
+def test_compare_refuses_a_second_press_while_one_runs() -> None:
+    task = catch_task(seed=0)
+    settle(task)
+    task.run_throw(task.random_throw())
+    compare_last_throw(task)
+    with pytest.raises(ValueError, match="still running"):
+        compare_last_throw(task)
+    assert wait_for(lambda: not task.comparison.get("status"), timeout=120.0)
+    assert {row["mode"] for key, row in task.comparison.items() if key != "status"} == {
+        "soft",
+        "hard",
+    }

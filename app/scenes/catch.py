@@ -30,17 +30,28 @@ COMPARED = ("success", "gamma_at_intercept", "relative_speed_at_first_contact", 
             "peak_force_N", "failure_cause")  # fmt: skip
 
 
+COMPARING = "replaying the last throw in both modes…"
+
+
 def compare_last_throw(task: CatchTask) -> None:
     """Button: the last throw replayed headless in both modes, side by side in the panel
-    (the A/B a teacher shows). Runs on its own thread; the live simulation goes on."""
+    (the A/B a teacher shows). Runs on its own thread; the live simulation goes on. One
+    comparison at a time: presses while one runs are refused (each replay costs two
+    headless throws of CPU, which a lecture hall's presses would pile up)."""
     throw = task.last_throw
     if throw is None:
         raise ValueError("throw something first: Compare replays the last throw")
+    if task.comparison.get("status") == COMPARING:
+        raise ValueError("a comparison is still running: its rows appear when it is done")
     seed, params, name = task.sim.seed, task.params, task.object_name
-    task.comparison = {"status": "replaying the last throw in both modes…"}
+    task.comparison = {"status": COMPARING}
 
     def run() -> None:
-        rows = {mode: replay(throw, name, mode, seed, params) for mode in MODES}
+        try:
+            rows = {mode: replay(throw, name, mode, seed, params) for mode in MODES}
+        except Exception as error:  # shown in the panel; the live scene is not affected
+            task.comparison = {"status": f"the comparison failed: {error}"}
+            return
         task.comparison = {"status": "", **rows}
 
     threading.Thread(target=run, name="compare", daemon=True).start()
