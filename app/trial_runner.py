@@ -105,21 +105,12 @@ def run_trials(
 
         if workers == 1 or len(jobs) <= 1:
             for index, job in enumerate(jobs):
-                finish(index, _collected(trial, job))
+                finish(index, trial(job))
+                gc.collect()  # see _serve
         else:
             with _WorkerPool(trial, min(workers, len(jobs))) as pool:
                 pool.run(jobs, finish)
     return rows  # type: ignore[return-value]  # every index was finished
-
-
-def _collected(trial: Callable[[Any], Row], job: Any) -> Row:
-    """``trial(job)``, then a garbage collection: a trial's task and simulation refer to each
-    other (the simulation calls the task's controller), so their MuJoCo buffers (about
-    21 MB native per catch task) would otherwise wait for a rare full collection."""
-    try:
-        return trial(job)
-    finally:
-        gc.collect()
 
 
 def _serve(connection: multiprocessing.connection.Connection, trial: Callable) -> None:
@@ -129,10 +120,14 @@ def _serve(connection: multiprocessing.connection.Connection, trial: Callable) -
     while (message := connection.recv()) is not None:
         index, job = message
         try:
-            result = (index, True, _collected(trial, job))
+            result = (index, True, trial(job))
         except Exception:
             result = (index, False, traceback.format_exc())
         connection.send(result)
+        # A trial's task and simulation refer to each other (the simulation calls the
+        # task's controller): collected now, between trials, their MuJoCo buffers (about
+        # 21 MB native per catch task) do not wait for a rare full collection.
+        gc.collect()
 
 
 @dataclasses.dataclass
