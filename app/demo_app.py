@@ -48,6 +48,9 @@ class DemoApp:
         self.drag_owner: int | None = None
         self.errors: collections.deque[str] = collections.deque(maxlen=MAX_ERRORS_KEPT)
         self.on_error: list[Callable[[str], None]] = []
+        self.on_refusal: list[Callable[[str], None]] = []
+        """Told, besides on_error, of each command refused as not possible now or not valid
+        (its ValueError: bad input, a button pressed while its work runs), not a fault."""
         self.on_reset: list[Callable[[Task], None]] = []
         self.on_scene_loaded: list[Callable[[Scene, Task], None]] = []
         self.fault: str | None = None
@@ -91,6 +94,8 @@ class DemoApp:
                 command.apply(self)
             except ValueError as error:
                 failures.append(f"{type(command).__name__}: {error}")
+                for callback in self.on_refusal:
+                    callback(failures[-1])
             except Exception as error:  # a bug in one command must not lose the others
                 log.exception("command %s failed", type(command).__name__)
                 failures.append(f"{type(command).__name__} failed: {type(error).__name__}: {error}")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from app import commands as cmd
+from app.demo_app import DemoApp
 from app.runtime import STEP_SIZES, Runtime, validate_step
 
 
@@ -81,3 +83,24 @@ def test_step_sizes_are_whole_control_periods() -> None:
     for seconds in STEP_SIZES.values():
         assert validate_step(seconds) == seconds
         assert round(seconds / 0.002) * 0.002 == pytest.approx(seconds)
+
+
+def test_a_refused_command_is_told_apart_from_a_failed_one() -> None:
+    """A ValueError is the command refused (bad input, a button pressed while its work
+    runs): on_error and on_refusal hear it. Any other exception is a failure: on_error only."""
+    app = DemoApp("reach", seed=0)
+    errors, refusals = [], []
+    app.on_error.append(errors.append)
+    app.on_refusal.append(refusals.append)
+
+    def refuse(task) -> None:
+        raise ValueError("not now")
+
+    def fail(task) -> None:
+        raise RuntimeError("a bug")
+
+    app.submit(cmd.SceneCall(refuse, "reach"))
+    app.submit(cmd.SceneCall(fail, "reach"))
+    app.process_commands()
+    assert refusals == ["SceneCall: not now"]
+    assert errors == ["SceneCall: not now", "SceneCall failed: RuntimeError: a bug"]

@@ -21,6 +21,8 @@ Measured after a warm-up (connections and first scene build are not the steady s
   a timeline of (seconds, RSS, RTF) every 30 s, to read a soak's trend, and the RSS trend
   (``rss_slope_mb_per_min``, least squares over the timeline: the end value alone
   includes whatever the last moment holds, e.g. a Compare replay's task);
+- refusals: commands the server refused and said so to their sender (``on_refusal``: a
+  Compare pressed while one runs, say), counted apart from
 - errors: failures the server reported to its clients (``on_error``), physics-loop
   exceptions logged by the server, connections the server closed, frames a client could
   not decode, client processes that failed.
@@ -240,7 +242,9 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
     capacity = max(MAX_CLIENTS, params.clients)
     server = DemoServer(params.scene, port=0, seed=params.seed, max_clients=capacity).start()
     reported: list[str] = []
+    refused: list[str] = []
     server.app.on_error.append(reported.append)
+    server.app.on_refusal.append(refused.append)
     error_log = _ErrorLog()
     logging.getLogger("app").addHandler(error_log)
     # spawn: a fresh interpreter, not a fork of one with the server's threads running.
@@ -267,6 +271,7 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
         rss_start, cpu0, wall0 = _rss_mb(), _cpu_seconds(), time.monotonic()
         load_start = os.getloadavg()[0]  # the machine's other work, for reading the figures
         reported.clear()
+        refused.clear()
         end = wall0 + params.seconds
         timeline: list[list[float]] = [
             [0.0, round(rss_start, 1), server.app.runtime.realtime_factor]
@@ -292,7 +297,10 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
         logging.getLogger("app").removeHandler(error_log)
         server.stop()
     errors += client_figures["errors"]
-    errors += [f"server reported: {m}" for m in reported]
+    faults = list(reported)
+    for message in refused:  # a refusal is the server answering a request, not a fault
+        faults.remove(message)
+    errors += [f"server reported: {m}" for m in faults]
     errors += [f"server logged: {m}" for m in error_log.messages]
     pooled = [x for per_client in client_figures["intervals_ms"] for x in per_client]
     per_client_p99 = [_percentile(x, 99) for x in client_figures["intervals_ms"] if x]
@@ -317,6 +325,8 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
         "rss_end_mb": rss_end,
         "rss_growth_mb": rss_end - rss_start,
         "errors": len(errors),
+        "refusals": len(refused),
+        "refusal_messages": sorted(set(refused))[:20],
         "error_messages": errors[:20],
         "cpu_count": os.cpu_count(),
         "load_average_1min": [load_start, os.getloadavg()[0]],
