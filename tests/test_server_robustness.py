@@ -93,8 +93,10 @@ def test_a_frame_that_is_no_message_closes_its_connection(server, watcher, name)
     assert not watcher.closed_by_server.is_set()
 
 
-WRONG_VALUES = [None, "", "x" * 10_000, [1, 2], {"a": [1]}, True, -1e308, 2**64 - 1]
-"""GUI values of the wrong type or range, as a crafted client can send them."""
+WRONG_VALUES = [None, "", "x" * 10_000, [1, 2], {"a": [1]}, -1e308, 2**64 - 1]
+"""GUI values of the wrong type or range, as a crafted client can send them. Not a bool:
+viser casts an update to the widget's type before any callback sees it (float(True) is
+1.0, a valid number), so a client sending True to a slider has sent 1.0 (README, limits)."""
 
 
 def _controls(server: DemoServer) -> dict[str, object]:
