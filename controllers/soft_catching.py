@@ -214,7 +214,7 @@ class SoftnessRows(NamedTuple):
     b: np.ndarray
 
 
-def softness_row_arrays(
+def softness_rows(
     ds: SoftCatchingDS,
     xi: np.ndarray,
     xi_dot: np.ndarray,
@@ -247,40 +247,22 @@ def softness_row_arrays(
     return SoftnessRows(c, d, lo, hi, a, b)
 
 
-def softness_rows(
-    ds: SoftCatchingDS,
-    xi: np.ndarray,
-    xi_dot: np.ndarray,
-    obj: ObjectState,
-    gamma: float,
-    gamma_dot: float,
-    limits: KinematicLimits,
-    params: SoftnessParams,
-) -> tuple[list[AffineRow], np.ndarray, np.ndarray]:
-    """`softness_row_arrays` as named rows (for checks and other solvers)."""
-    rows = softness_row_arrays(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+def named_rows(rows: SoftnessRows) -> list[AffineRow]:
+    """The rows of `softness_rows` one by one, with their names (for checks and solvers)."""
     names = row_names(rows.c.size)
-    named = [
+    return [
         AffineRow(*values, name)
         for *values, name in zip(rows.c, rows.d, rows.lo, rows.hi, names, strict=True)
     ]
-    return named, rows.a, rows.b
 
 
 @functools.cache
 def row_names(n_rows: int) -> tuple[str, ...]:
-    """The names of `softness_row_arrays`' rows."""
+    """The names of `softness_rows`' rows."""
     joints = [
         (f"alg-1-6 joint {j + 1}", f"alg-1-7 joint {j + 1}") for j in range((n_rows - 2) // 2)
     ]
     return ("alg-1-1", "alg-1-2", *(name for pair in joints for name in pair))
-
-
-def _interval(c: float, d: float, lo: float, hi: float) -> tuple[float, float]:
-    if abs(d) < 1e-15:
-        return (-math.inf, math.inf) if lo <= c <= hi else (math.inf, -math.inf)
-    first, second = (lo - c) / d, (hi - c) / d
-    return (first, second) if first <= second else (second, first)
 
 
 def _intervals(rows: SoftnessRows, k: slice) -> tuple[np.ndarray, np.ndarray]:
@@ -348,14 +330,15 @@ def maximise_softness(
     ``position_feasible`` tests hand positions (N, 3) in the intercept frame (Alg-1-8) and
     returns N booleans.
     """
-    rows = softness_row_arrays(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+    rows = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
     a, b = rows.a, rows.b
     names = row_names(rows.c.size)
     lo, hi = -np.inf, np.inf
     low_name, high_name = "", ""
     dropped: list[str] = []
+    first_lo, first_hi = _intervals(rows, slice(0, 2))
     for i in range(2):  # Alg-1-1, then Alg-1-2 (given up if the two conflict)
-        r_lo, r_hi = _interval(rows.c[i], rows.d[i], rows.lo[i], rows.hi[i])
+        r_lo, r_hi = float(first_lo[i]), float(first_hi[i])
         if max(lo, r_lo) > min(hi, r_hi):
             dropped.append(names[i])
             continue

@@ -17,6 +17,7 @@ from controllers.soft_catching import (
     ik_map,
     joint_space_limits,
     maximise_softness,
+    named_rows,
     softness_rows,
 )
 from controllers.trajectory_prediction import GRAVITY, BallisticPredictor, PredictionParams
@@ -113,7 +114,8 @@ def test_softness_step_matches_brute_force_or_violates_the_arm_least(catching_ds
         step = maximise_softness(
             catching_ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params, feasible
         )
-        rows, a, b = softness_rows(catching_ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+        table = softness_rows(catching_ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+        rows, a, b = named_rows(table), table.a, table.b
         assert params.gamma_min - 1e-12 <= step.gamma <= params.gamma_max + 1e-12
         assert abs(step.gamma_dot) <= params.upsilon + 1e-9
         np.testing.assert_allclose(step.xi_ddot, a + b * step.gamma_ddot)

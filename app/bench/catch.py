@@ -31,7 +31,7 @@ from app.bench.step_cost import (
     timed_steps,
 )
 from app.thrown_objects import OBJECTS
-from controllers.soft_catching import maximise_softness, softness_rows
+from controllers.soft_catching import maximise_softness, named_rows, softness_rows
 
 
 def _record_problems(n_throws: int, seed: int) -> tuple[PhaseTimes, list[tuple], np.ndarray]:
@@ -72,7 +72,8 @@ def _cobyla(args: tuple, kwargs: dict) -> float:
     """The same step by COBYLA: maximise γ̈ under the affine rows and Alg-1-8."""
     ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params = args[:8]
     feasible = kwargs.get("position_feasible") or (args[8] if len(args) > 8 else None)
-    rows, a, b = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+    table = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+    rows, a, b = named_rows(table), table.a, table.b
     constraints = []
     for row in rows:
         constraints.append({"type": "ineq", "fun": lambda s, r=row: r.c + r.d * s[0] - r.lo})
