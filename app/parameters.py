@@ -25,9 +25,11 @@ Setter = Callable[[Any, Any], None]
 
 
 def finite_vector(value: object, size: int, what: str) -> np.ndarray:
-    """``value`` as a float array of ``size`` finite numbers, or a ValueError naming ``what``."""
+    """``value`` as a new float array of ``size`` finite numbers, or a ValueError naming
+    ``what``. Always a copy: a gizmo's pose is viser's handle array, which viser later
+    overwrites in place (a command built from a view would apply the later value)."""
     try:
-        array = np.asarray(value, dtype=float).reshape(-1)
+        array = np.array(value, dtype=float).reshape(-1)
     except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{what} must be {size} numbers, got {value!r}") from None
     if array.shape != (size,):

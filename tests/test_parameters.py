@@ -158,3 +158,12 @@ def test_a_gizmo_pose_must_be_finite_with_a_nonzero_quaternion() -> None:
         finite_pose((0.0, 0.0, 1.0), (0.0, 0.0, 0.0, 0.0), "board")
     _, R = finite_pose((0.0, 0.0, 1.0), (2.0, 0.0, 0.0, 0.0), "board")
     np.testing.assert_allclose(R, np.eye(3))
+
+
+def test_a_gizmo_pose_is_a_copy_of_the_handle_array_viser_overwrites_in_place() -> None:
+    # viser's setter writes a handle's position array in place; a command built from a view
+    # of it would move the object to wherever the panel synced the handle to afterwards.
+    handle_position = np.array([2.875, 0.75, 1.0])
+    position, _ = finite_pose(handle_position, np.array([1.0, 0.0, 0.0, 0.0]), "gizmo")
+    handle_position[:] = (3.175, 0.75, 1.0)
+    np.testing.assert_array_equal(position, [2.875, 0.75, 1.0])
