@@ -8,8 +8,11 @@ RUN useradd --create-home app
 WORKDIR /home/app/compliant-ds
 COPY --chown=app:app . .
 # Editable, so that the package finds assets/ next to it.
-RUN pip install --no-cache-dir -e .
+RUN pip install --no-cache-dir -e ".[fast]"
 USER app
+# The live demo takes the compiled IK kernel (controllers/box_ik_kernel.py; numpy stays the
+# default of assessments, whose committed results it computed).
+ENV COMPLIANT_DS_KERNEL=compiled
 EXPOSE 8080
 HEALTHCHECK --interval=30s --timeout=5s --start-period=20s \
     CMD python -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8080/', timeout=4)"

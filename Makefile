@@ -12,11 +12,11 @@ SCENE ?= reach
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e ".[test,bench,cluster]"
+	$(BIN)/pip install --quiet -e ".[test,bench,cluster,fast]"
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/compliant-ds serve --scene $(SCENE) --host $(HOST) --port $(PORT)
+	$(BIN)/compliant-ds --kernel compiled serve --scene $(SCENE) --host $(HOST) --port $(PORT)
 
 test: $(STAMP)
 	$(BIN)/ruff check .

@@ -10,12 +10,14 @@ import logging
 import os
 import re
 import secrets
+import shlex
 import sys
 from pathlib import Path
 
 from app.runtime import SPEED_MAX, SPEED_MIN
 from app.scenes import SCENES
 from app.server import MAX_CLIENTS, DemoServer
+from controllers.box_ik_kernel import KERNEL_ENV, KERNELS, selected_kernel
 
 
 def _port(text: str) -> int:
@@ -35,6 +37,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="compliant-ds",
         description="Interactive demonstrator of compliant robot control with dynamical systems.",
+    )
+    parser.add_argument(
+        "--kernel",
+        choices=KERNELS,
+        default=None,
+        help=(
+            "the one-arm IK's kernel in this process and its workers: numpy (default, the "
+            "reference every committed result used) or compiled (numba; the same answers to "
+            f"rounding, several times faster); also {KERNEL_ENV}"
+        ),
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -420,7 +432,11 @@ def _bench(args: argparse.Namespace) -> int:
     """Run ``app.bench.<name>``'s ``run_*_benchmark``; print its table (or the JSON)."""
     module = importlib.import_module(f"app.bench.{args.what.replace('-', '_')}")
     run = getattr(module, f"run_{args.what.replace('-', '_')}_benchmark")
+    load_before = os.getloadavg()[0]
     figures = run(**_bench_arguments(args))
+    # Where the figures came from, so that a committed JSON can be traced and rerun.
+    figures.update(kernel=selected_kernel(), command=shlex.join(["compliant-ds", *args.argv]))
+    figures.setdefault("load_average_1min", [round(load_before, 2), round(os.getloadavg()[0], 2)])
     formatter = getattr(module, "format_table", None)
     print(formatter(figures) if formatter is not None else json.dumps(figures, indent=2))
     if args.what == "lasa" and args.png is not None:
@@ -452,6 +468,14 @@ def _learn(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
+    if args.kernel is not None:  # workers inherit the environment
+        os.environ[KERNEL_ENV] = args.kernel
+    try:
+        selected_kernel()
+    except ValueError as error:
+        print(f"compliant-ds: {error}", file=sys.stderr)
+        return 2
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     if args.command == "serve":
         return _serve(args)

@@ -18,14 +18,19 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg.lapack import dposv
 
+MAX_ITERATIONS = 200
+"""Active-set changes before giving up (ours: a 7- or 14-joint box changes far fewer)."""
+TOLERANCE = 1e-12
+"""Steps and multipliers below this (relative to the gradient) count as zero (ours)."""
+
 
 def solve_box_qp(
     H: np.ndarray,
     g: np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
-    max_iter: int = 200,
-    tol: float = 1e-12,
+    max_iter: int = MAX_ITERATIONS,
+    tol: float = TOLERANCE,
     start: np.ndarray | None = None,
 ) -> np.ndarray:
     """The minimiser of xᵀHx/2 + gᵀx on the box [lower, upper] (H symmetric positive definite).

@@ -28,6 +28,10 @@ does proxsuite's dense solver run (kept between calls, warm-started). The proble
 fixed number of rows, ``n_inequalities``; fewer may be passed, the others are padded as
 0 <= +inf (inactive) so that proxsuite's problem never changes size.
 ``solver="proxsuite"`` always uses proxsuite (for comparisons).
+
+With ``kernel="compiled"`` (or ``COMPLIANT_DS_KERNEL=compiled``) the one-arm box-only case
+(reach, contact, catching) runs in one numba call, `controllers.box_ik_kernel`: the same
+answer to rounding, about 5 µs instead of about 40; numpy stays the default.
 """
 
 from __future__ import annotations
@@ -41,7 +45,8 @@ from typing import Literal, NamedTuple
 import numpy as np
 import proxsuite
 
-from controllers.box_qp import solve_box_qp
+from controllers import box_ik_kernel
+from controllers.box_qp import MAX_ITERATIONS, TOLERANCE, solve_box_qp
 
 
 @dataclasses.dataclass(frozen=True)
@@ -204,9 +209,12 @@ class VelocityIK:
         mu: float | None = None,
         eps_abs: float = 1e-7,
         solver: Literal["auto", "proxsuite"] = "auto",
+        kernel: Literal["numpy", "compiled"] | None = None,
     ) -> None:
         """``solver="auto"`` solves box-only QPs with `controllers.box_qp` and the others
-        with proxsuite; ``"proxsuite"`` always uses proxsuite (for comparisons)."""
+        with proxsuite; ``"proxsuite"`` always uses proxsuite (for comparisons). ``kernel``
+        (default: `box_ik_kernel.selected_kernel`) "compiled" solves a one-arm box-only
+        QP in one numba call (`controllers.box_ik_kernel`), the same answer to rounding."""
         if not limits:
             raise ValueError("VelocityIK needs the limits of at least one arm")
         self.arm_limits = list(limits)
@@ -224,6 +232,16 @@ class VelocityIK:
             raise ValueError(f"solver must be 'auto' or 'proxsuite', got {solver!r}")
         self.solver = solver
         self.box_only = solver == "auto" and not self.n_in
+        self.kernel = kernel or box_ik_kernel.selected_kernel()
+        if self.kernel not in box_ik_kernel.KERNELS:
+            raise ValueError(f"kernel must be one of {box_ik_kernel.KERNELS}, got {kernel!r}")
+        # The kernel covers the one-arm box-only QP (reach, contact, catching); the others
+        # keep the numpy path.
+        self._compiled = (
+            box_ik_kernel.compiled_box_ik()
+            if self.kernel == "compiled" and self.box_only and len(self.arm_limits) == 1
+            else None
+        )
         n = self.n_q + self.n_in
         self._previous: np.ndarray | None = None  # the box-only path's warm start
         self._initialised = False
@@ -293,6 +311,8 @@ class VelocityIK:
         Arguments as for `objective`, plus the rows C q̇ <= u (shape (m, n_q) with
         m <= n_inequalities; missing rows are inactive) if any were declared.
         """
+        if self._compiled is not None and inequalities is None:
+            return self._solve_compiled(q, jacobians, twists)
         objective = self.objective(q, jacobians, twists)
         lower, upper = objective.lower, objective.upper
         if self.n_in:
@@ -309,6 +329,38 @@ class VelocityIK:
         if not self.n_in:
             C_q = u_q = None
         return self._solve_proxsuite(objective, C_q, u_q)
+
+    def _solve_compiled(
+        self, q: np.ndarray, jacobians: Sequence[np.ndarray], twists: Sequence[np.ndarray]
+    ) -> IKSolution:
+        """`solve` for one arm and no rows by `box_ik_kernel.box_ik` (checks as `objective`)."""
+        if len(jacobians) != 1 or len(twists) != 1:
+            raise ValueError("give one Jacobian and one twist per arm")
+        S = self._task_weights[0]
+        q = np.ascontiguousarray(q, dtype=float)
+        J = np.ascontiguousarray(jacobians[0], dtype=float)
+        xi = np.ascontiguousarray(twists[0], dtype=float)
+        if q.shape != (self.n_q,):
+            raise ValueError(f"q must be {self.n_q} finite joint positions")
+        if J.shape != (S.size, self.n_q) or xi.shape != (S.size,):
+            raise ValueError(f"expected a ({S.size}, {self.n_q}) Jacobian and a ({S.size},) twist")
+        start = self._previous
+        qdot = np.empty(self.n_q)
+        status, error = self._compiled(
+            q, J, xi, S, self.weights.damping, self.limits.position_bounds, self.limits.qd_min,
+            self.limits.qd_max, self.mu, qdot if start is None else start, start is not None,
+            MAX_ITERATIONS, TOLERANCE, qdot,
+        )  # fmt: skip
+        if status == box_ik_kernel.NOT_FINITE:
+            if not np.isfinite(q).all():
+                raise ValueError(f"q must be {self.n_q} finite joint positions")
+            raise ValueError("Jacobian and twist must be finite")
+        if status == box_ik_kernel.NOT_CONVERGED:
+            raise RuntimeError("box QP active set did not converge")
+        if status == box_ik_kernel.NOT_POSITIVE_DEFINITE:
+            raise ValueError("the QP's Hessian must be symmetric positive definite")
+        self._previous = qdot
+        return IKSolution(qdot, error, self._no_slack, 0, True, True)
 
     def _rows(self, inequalities: LinearInequalities) -> tuple[np.ndarray, np.ndarray]:
         """The rows as a validated (n_inequalities, n_q) block, padded with inactive rows."""

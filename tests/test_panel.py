@@ -226,7 +226,8 @@ def test_reset_and_scene_loading_are_events() -> None:
 
 
 def test_serve_help_documents_every_option_and_its_default() -> None:
-    serve = next(action.choices["serve"] for action in build_parser()._actions if action.choices)
+    commands = next(a for a in build_parser()._actions if a.dest == "command")
+    serve = commands.choices["serve"]
     text = " ".join(serve.format_help().split())
     for option, default in (("--scene", "reach"), ("--host", "127.0.0.1"), ("--port", "8080"),
                             ("--seed", "0")):  # fmt: skip
