@@ -1,4 +1,4 @@
-"""The one-arm velocity IK of `controllers.velocity_ik`, compiled with numba (issue 18).
+"""The box-constrained velocity IK of `controllers.velocity_ik`, compiled with numba (issue 18).
 
 The same problem and the same algorithm as the numpy path, in one compiled call instead of
 some forty small numpy calls a control step:
@@ -7,8 +7,9 @@ some forty small numpy calls a control step:
     θ̇⁻ = max(μ(q⁻ - q), q̇⁻),  θ̇⁺ = min(μ(q⁺ - q), q̇⁺)            (4.5.3, both clipped)
     q̇ = argmin q̇ᵀHq̇/2 + gᵀq̇ on [θ̇⁻, θ̇⁺]
 
-by the primal active set of `controllers.box_qp` (same warm start, same ratio test, same
-release rule and tolerances), then the task error |S (J q̇ - ξ̇^R)|.
+(J and ξ̇^R the arms' tasks stacked, block-diagonal for several arms) by the primal active
+set of `controllers.box_qp` (same warm start, same ratio test, same release rule and
+tolerances), then the task error |S (J q̇ - ξ̇^R)|.
 
 The minimiser is unique, so the two paths agree to rounding; the last bits differ (a
 Cholesky factorisation written out here and sums in index order, where the numpy path calls

@@ -29,9 +29,10 @@ fixed number of rows, ``n_inequalities``; fewer may be passed, the others are pa
 0 <= +inf (inactive) so that proxsuite's problem never changes size.
 ``solver="proxsuite"`` always uses proxsuite (for comparisons).
 
-With ``kernel="compiled"`` (or ``COMPLIANT_DS_KERNEL=compiled``) the one-arm box-only case
-(reach, contact, catching) runs in one numba call, `controllers.box_ik_kernel`: the same
-answer to rounding, about 5 µs instead of about 40; numpy stays the default.
+With ``kernel="compiled"`` (or ``COMPLIANT_DS_KERNEL=compiled``) the box QP runs in one numba
+call, `controllers.box_ik_kernel` (the arms' tasks stacked block-diagonally): the same answer
+to rounding, about 5 µs instead of about 40 for one arm; rows it violates go to proxsuite as
+on the numpy path. numpy stays the default.
 """
 
 from __future__ import annotations
@@ -235,13 +236,17 @@ class VelocityIK:
         self.kernel = kernel or box_ik_kernel.selected_kernel()
         if self.kernel not in box_ik_kernel.KERNELS:
             raise ValueError(f"kernel must be one of {box_ik_kernel.KERNELS}, got {kernel!r}")
-        # The kernel covers the one-arm box-only QP (reach, contact, catching); the others
-        # keep the numpy path.
+        # The kernel solves the box QP, the whole answer for box-only problems and, as on
+        # the numpy path, whenever its solution meets every row (proxsuite otherwise).
         self._compiled = (
             box_ik_kernel.compiled_box_ik()
-            if self.kernel == "compiled" and self.box_only and len(self.arm_limits) == 1
+            if self.kernel == "compiled" and solver == "auto"
             else None
         )
+        task_ends = np.cumsum(self.task_dims)
+        self._task_rows = [
+            slice(int(e - d), int(e)) for e, d in zip(task_ends, self.task_dims, strict=True)
+        ]
         n = self.n_q + self.n_in
         self._previous: np.ndarray | None = None  # the box-only path's warm start
         self._initialised = False
@@ -259,6 +264,7 @@ class VelocityIK:
             np.array([w.position] * 3 + [w.orientation] * (dim - 3)) for dim in self.task_dims
         ]
         self._task_weight_columns = [S[:, None] for S in self._task_weights]
+        self._stacked_weights = np.concatenate(self._task_weights)
         self._arm_sizes = [lim.n for lim in self.arm_limits]
         self._regularisation = w.damping * np.eye(self.n_q)
         self._no_slack = np.zeros(self.n_in)
@@ -311,8 +317,8 @@ class VelocityIK:
         Arguments as for `objective`, plus the rows C q̇ <= u (shape (m, n_q) with
         m <= n_inequalities; missing rows are inactive) if any were declared.
         """
-        if self._compiled is not None and inequalities is None:
-            return self._solve_compiled(q, jacobians, twists)
+        if self._compiled is not None:
+            return self._solve_compiled(q, jacobians, twists, inequalities)
         objective = self.objective(q, jacobians, twists)
         lower, upper = objective.lower, objective.upper
         if self.n_in:
@@ -331,25 +337,40 @@ class VelocityIK:
         return self._solve_proxsuite(objective, C_q, u_q)
 
     def _solve_compiled(
-        self, q: np.ndarray, jacobians: Sequence[np.ndarray], twists: Sequence[np.ndarray]
+        self,
+        q: np.ndarray,
+        jacobians: Sequence[np.ndarray],
+        twists: Sequence[np.ndarray],
+        inequalities: LinearInequalities | None,
     ) -> IKSolution:
-        """`solve` for one arm and no rows by `box_ik_kernel.box_ik` (checks as `objective`)."""
-        if len(jacobians) != 1 or len(twists) != 1:
+        """`solve` by `box_ik_kernel` (the arms' tasks stacked block-diagonally), then, if
+        declared rows are violated, by proxsuite as on the numpy path (same checks)."""
+        if self.n_in and inequalities is None:
+            raise ValueError(f"this IK was built with {self.n_in} inequality rows: pass them")
+        if not self.n_in and inequalities is not None:
+            raise ValueError("this IK was built without inequality rows")
+        if len(jacobians) != len(self.arm_limits) or len(twists) != len(self.arm_limits):
             raise ValueError("give one Jacobian and one twist per arm")
-        S = self._task_weights[0]
         q = np.ascontiguousarray(q, dtype=float)
-        J = np.ascontiguousarray(jacobians[0], dtype=float)
-        xi = np.ascontiguousarray(twists[0], dtype=float)
         if q.shape != (self.n_q,):
             raise ValueError(f"q must be {self.n_q} finite joint positions")
-        if J.shape != (S.size, self.n_q) or xi.shape != (S.size,):
-            raise ValueError(f"expected a ({S.size}, {self.n_q}) Jacobian and a ({S.size},) twist")
+        for J, xi, S, n in zip(jacobians, twists, self._task_weights, self._arm_sizes, strict=True):
+            if np.shape(J) != (S.size, n) or np.shape(xi) != (S.size,):
+                raise ValueError(f"expected a ({S.size}, {n}) Jacobian and a ({S.size},) twist")
+        if len(jacobians) == 1:
+            J = np.ascontiguousarray(jacobians[0], dtype=float)
+            xi = np.ascontiguousarray(twists[0], dtype=float)
+        else:
+            J = np.zeros((self._stacked_weights.size, self.n_q))
+            for rows, block, J_arm in zip(self._task_rows, self._blocks, jacobians, strict=True):
+                J[rows, block] = J_arm
+            xi = np.concatenate(twists).astype(float, copy=False)
         start = self._previous
         qdot = np.empty(self.n_q)
         status, error = self._compiled(
-            q, J, xi, S, self.weights.damping, self.limits.position_bounds, self.limits.qd_min,
-            self.limits.qd_max, self.mu, qdot if start is None else start, start is not None,
-            MAX_ITERATIONS, TOLERANCE, qdot,
+            q, J, xi, self._stacked_weights, self.weights.damping, self.limits.position_bounds,
+            self.limits.qd_min, self.limits.qd_max, self.mu, qdot if start is None else start,
+            start is not None, MAX_ITERATIONS, TOLERANCE, qdot,
         )  # fmt: skip
         if status == box_ik_kernel.NOT_FINITE:
             if not np.isfinite(q).all():
@@ -360,6 +381,10 @@ class VelocityIK:
         if status == box_ik_kernel.NOT_POSITIVE_DEFINITE:
             raise ValueError("the QP's Hessian must be symmetric positive definite")
         self._previous = qdot
+        if self.n_in:
+            C_q, u_q = self._rows(inequalities)
+            if not np.all(C_q @ qdot <= u_q):
+                return self._solve_proxsuite(self.objective(q, jacobians, twists), C_q, u_q)
         return IKSolution(qdot, error, self._no_slack, 0, True, True)
 
     def _rows(self, inequalities: LinearInequalities) -> tuple[np.ndarray, np.ndarray]:

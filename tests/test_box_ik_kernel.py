@@ -13,7 +13,7 @@ from app.cli import main
 from app.recording import ScriptPlayer, parse_script
 from app.scenes import SCENES
 from controllers.box_ik_kernel import KERNEL_ENV, selected_kernel
-from controllers.velocity_ik import VelocityIK
+from controllers.velocity_ik import LinearInequalities, VelocityIK
 from tests.conftest import bare_arm
 
 LIMITS = bare_arm("iiwa7")[2].limits()
@@ -98,3 +98,25 @@ def test_the_cli_kernel_option_reaches_the_benchmark_and_its_json(monkeypatch, t
     assert figures["kernel"] == "compiled"
     assert figures["command"].startswith("compliant-ds --kernel compiled bench reach --json")
     assert figures["controller_steps"] == 2000  # 4 s at 500 Hz, every step timed
+
+
+def test_two_arms_with_rows_agree_whether_the_rows_bind_or_not() -> None:
+    """The centralized IK (block-diagonal tasks, one row like Eq. 4.5.2d): the kernel's box
+    solution when it meets the row, proxsuite's when it does not, as on the numpy path."""
+    iks = [
+        VelocityIK([LIMITS, LIMITS], task_dims=[6, 3], n_inequalities=1, kernel=kernel)
+        for kernel in ("numpy", "compiled")
+    ]
+    rng = np.random.default_rng(4)
+    by_proxsuite = 0
+    for _ in range(400):
+        q = rng.uniform(LIMITS.q_min, LIMITS.q_max, size=(2, 7)).ravel()
+        jacobians = [rng.normal(size=(6, 7)), rng.normal(size=(3, 7))]
+        twists = [rng.normal(size=6), rng.normal(size=3)]
+        row = LinearInequalities(rng.normal(size=(1, 14)), rng.normal(scale=0.5, size=1))
+        a, b = (ik.solve(q, jacobians, twists, row) for ik in iks)
+        assert a.by_box_qp == b.by_box_qp
+        by_proxsuite += not b.by_box_qp
+        np.testing.assert_allclose(b.qdot, a.qdot, rtol=0, atol=1e-9 if b.by_box_qp else 1e-6)
+        np.testing.assert_allclose(b.slack, a.slack, rtol=0, atol=1e-6)
+    assert 50 < by_proxsuite < 350, "both cases should occur"
