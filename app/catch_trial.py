@@ -7,7 +7,12 @@ button (`replay`: the same throw again in the other mode) share these.
 
 from __future__ import annotations
 
+import concurrent.futures
+import concurrent.futures.process
 import dataclasses
+import multiprocessing
+import os
+import threading
 from typing import Any
 
 from app.catching import CatchingParams
@@ -55,3 +60,45 @@ def replay(
     task = catch_task(seed, trial_params(mode, None, params), object_name)
     settle(task)
     return {"seed": seed, **task.run_throw(throw)}
+
+
+class ReplayProcess:
+    """The panel's Compare replays in one worker process of their own (spawned at the first
+    press, kept for the next): two headless throws of CPU each, which on the server's own
+    interpreter took the GIL from the viser loop and the physics thread (issue 16's
+    32-client run). A worker that dies is replaced at the next press."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+
+    def _pool_now(self) -> concurrent.futures.ProcessPoolExecutor:
+        with self._lock:
+            if self._pool is None:  # spawn: the server's threads must not be forked
+                context = multiprocessing.get_context("spawn")
+                self._pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=context)
+            return self._pool
+
+    def replay_modes(
+        self, throw: Throw, object_name: str, seed: int, params: CatchingParams | None
+    ) -> dict[str, dict[str, Any]]:
+        """`replay` in every mode, in the worker (waits for the rows)."""
+        pool = self._pool_now()
+        try:
+            futures = {
+                mode: pool.submit(replay, throw, object_name, mode, seed, params) for mode in MODES
+            }
+            return {mode: future.result() for mode, future in futures.items()}
+        except concurrent.futures.process.BrokenProcessPool:
+            with self._lock:
+                if self._pool is pool:
+                    self._pool = None
+            raise RuntimeError("the replay process died; press Compare again") from None
+
+    def worker_pid(self) -> int:
+        """The worker's process id (starting it if none runs)."""
+        return self._pool_now().submit(os.getpid).result()
+
+
+REPLAYS = ReplayProcess()
+"""The server process's one replay worker."""

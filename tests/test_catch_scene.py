@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 
 import numpy as np
 import pytest
 
 from app.catch_assessment import run_trial
 from app.catch_impact import FAILURE_CAUSES
-from app.catch_trial import catch_task, settle
+from app.catch_trial import MODES, ReplayProcess, catch_task, replay, settle
 from app.cli import main
 from app.scenes.catch import compare_last_throw
 from app.server import DemoServer
@@ -139,3 +141,18 @@ def test_compare_refuses_a_second_press_while_one_runs() -> None:
         "soft",
         "hard",
     }
+
+
+def test_compare_replays_in_its_own_process_give_the_rows_of_a_replay_here() -> None:
+    task = catch_task(seed=3, object_name="toy")
+    settle(task)
+    task.run_throw(task.random_throw())
+    throw, params = task.last_throw, task.params
+    worker = ReplayProcess()
+    assert worker.worker_pid() != os.getpid()
+    rows = worker.replay_modes(throw, "toy", 3, params)
+    assert rows == {mode: replay(throw, "toy", mode, 3, params) for mode in MODES}
+    os.kill(worker.worker_pid(), signal.SIGKILL)  # a worker that dies ...
+    with pytest.raises(RuntimeError, match="replay process died"):
+        worker.replay_modes(throw, "toy", 3, params)
+    assert worker.replay_modes(throw, "toy", 3, params) == rows  # ... is replaced

@@ -13,7 +13,7 @@ import threading
 
 import numpy as np
 
-from app.catch_trial import MODES, replay
+from app.catch_trial import MODES, REPLAYS
 from app.catching import Phase
 from app.overlays import Plot, Polyline, Series, Sphere, Status
 from app.parameters import Action, Choice, Number, ParameterTable, params_field
@@ -35,9 +35,10 @@ COMPARING = "replaying the last throw in both modes…"
 
 def compare_last_throw(task: CatchTask) -> None:
     """Button: the last throw replayed headless in both modes, side by side in the panel
-    (the A/B a teacher shows). Runs on its own thread; the live simulation goes on. One
-    comparison at a time: presses while one runs are refused (each replay costs two
-    headless throws of CPU, which a lecture hall's presses would pile up)."""
+    (the A/B a teacher shows). Runs in the replay worker process (`REPLAYS`), waited for on a
+    thread of its own; the live simulation goes on. One comparison at a time: presses while
+    one runs are refused (each replay costs two headless throws of CPU, which a lecture
+    hall's presses would pile up)."""
     throw = task.last_throw
     if throw is None:
         raise ValueError("throw something first: Compare replays the last throw")
@@ -48,7 +49,7 @@ def compare_last_throw(task: CatchTask) -> None:
 
     def run() -> None:
         try:
-            rows = {mode: replay(throw, name, mode, seed, params) for mode in MODES}
+            rows = REPLAYS.replay_modes(throw, name, seed, params)
         except Exception as error:  # shown in the panel; the live scene is not affected
             task.comparison = {"status": f"the comparison failed: {error}"}
             return
