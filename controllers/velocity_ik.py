@@ -317,23 +317,17 @@ class VelocityIK:
         Arguments as for `objective`, plus the rows C q̇ <= u (shape (m, n_q) with
         m <= n_inequalities; missing rows are inactive) if any were declared.
         """
+        rows = self._declared_rows(inequalities)
         if self._compiled is not None:
-            return self._solve_compiled(q, jacobians, twists, inequalities)
+            return self._solve_compiled(q, jacobians, twists, rows)
         objective = self.objective(q, jacobians, twists)
         lower, upper = objective.lower, objective.upper
-        if self.n_in:
-            if inequalities is None:
-                raise ValueError(f"this IK was built with {self.n_in} inequality rows: pass them")
-            C_q, u_q = self._rows(inequalities)
-        elif inequalities is not None:
-            raise ValueError("this IK was built without inequality rows")
+        C_q, u_q = rows if rows is not None else (None, None)
         if self.solver == "auto":
             qdot = solve_box_qp(objective.H, objective.g, lower, upper, start=self._previous)
             self._previous = qdot
             if not self.n_in or np.all(C_q @ qdot <= u_q):
                 return IKSolution(qdot, _task_error(objective, qdot), self._no_slack, 0, True, True)
-        if not self.n_in:
-            C_q = u_q = None
         return self._solve_proxsuite(objective, C_q, u_q)
 
     def _solve_compiled(
@@ -341,14 +335,11 @@ class VelocityIK:
         q: np.ndarray,
         jacobians: Sequence[np.ndarray],
         twists: Sequence[np.ndarray],
-        inequalities: LinearInequalities | None,
+        rows: tuple[np.ndarray, np.ndarray] | None,
     ) -> IKSolution:
         """`solve` by `box_ik_kernel` (the arms' tasks stacked block-diagonally), then, if
-        declared rows are violated, by proxsuite as on the numpy path (same checks)."""
-        if self.n_in and inequalities is None:
-            raise ValueError(f"this IK was built with {self.n_in} inequality rows: pass them")
-        if not self.n_in and inequalities is not None:
-            raise ValueError("this IK was built without inequality rows")
+        one of the ``rows`` (`_declared_rows`) is violated, by proxsuite as on the numpy path
+        (same checks)."""
         if len(jacobians) != len(self.arm_limits) or len(twists) != len(self.arm_limits):
             raise ValueError("give one Jacobian and one twist per arm")
         q = np.ascontiguousarray(q, dtype=float)
@@ -362,8 +353,10 @@ class VelocityIK:
             xi = np.ascontiguousarray(twists[0], dtype=float)
         else:
             J = np.zeros((self._stacked_weights.size, self.n_q))
-            for rows, block, J_arm in zip(self._task_rows, self._blocks, jacobians, strict=True):
-                J[rows, block] = J_arm
+            for task_rows, block, J_arm in zip(
+                self._task_rows, self._blocks, jacobians, strict=True
+            ):
+                J[task_rows, block] = J_arm
             xi = np.concatenate(twists).astype(float, copy=False)
         start = self._previous
         qdot = np.empty(self.n_q)
@@ -381,11 +374,22 @@ class VelocityIK:
         if status == box_ik_kernel.NOT_POSITIVE_DEFINITE:
             raise ValueError("the QP's Hessian must be symmetric positive definite")
         self._previous = qdot
-        if self.n_in:
-            C_q, u_q = self._rows(inequalities)
-            if not np.all(C_q @ qdot <= u_q):
-                return self._solve_proxsuite(self.objective(q, jacobians, twists), C_q, u_q)
+        if rows is not None and not np.all(rows[0] @ qdot <= rows[1]):
+            return self._solve_proxsuite(self.objective(q, jacobians, twists), *rows)
         return IKSolution(qdot, error, self._no_slack, 0, True, True)
+
+    def _declared_rows(
+        self, inequalities: LinearInequalities | None
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The rows `_rows` makes of ``inequalities``, which are required exactly when the IK
+        was built with rows."""
+        if self.n_in:
+            if inequalities is None:
+                raise ValueError(f"this IK was built with {self.n_in} inequality rows: pass them")
+            return self._rows(inequalities)
+        if inequalities is not None:
+            raise ValueError("this IK was built without inequality rows")
+        return None
 
     def _rows(self, inequalities: LinearInequalities) -> tuple[np.ndarray, np.ndarray]:
         """The rows as a validated (n_inequalities, n_q) block, padded with inactive rows."""
