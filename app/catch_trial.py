@@ -99,6 +99,13 @@ class ReplayProcess:
         """The worker's process id (starting it if none runs)."""
         return self._pool_now().submit(os.getpid).result()
 
+    def close(self) -> None:
+        """Stop the worker (after the replay it runs, if any); the next replay starts one."""
+        with self._lock:
+            pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+
 
 REPLAYS = ReplayProcess()
 """The server process's one replay worker."""

@@ -628,6 +628,9 @@ class DemoServer:
         if self._thread is not None:
             self._thread.join(timeout=5.0)
         self.server.stop()
+        for scene in SCENES.values():
+            if scene.stop_workers is not None:
+                scene.stop_workers()
         gc.unfreeze()  # this server's objects may be freed again
 
     def serve_forever(self) -> None:

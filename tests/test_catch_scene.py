@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import signal
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
 
 from app.catch_assessment import run_trial
 from app.catch_impact import FAILURE_CAUSES
-from app.catch_trial import MODES, ReplayProcess, catch_task, replay, settle
+from app.catch_trial import MODES, REPLAYS, ReplayProcess, catch_task, replay, settle
 from app.cli import main
 from app.scenes.catch import compare_last_throw
 from app.server import DemoServer
@@ -96,6 +98,7 @@ def test_catch_scene_through_the_server() -> None:
     finally:
         client.close()
         server.stop()
+    assert not multiprocessing.active_children()  # the replay worker stopped with the server
 
 
 def test_assess_catch_writes_the_summary(tmp_path, capsys) -> None:
@@ -129,7 +132,14 @@ def test_bench_catch_reports_the_step_costs(tmp_path) -> None:
         assert figures[key] > 0
 
 
-def test_compare_refuses_a_second_press_while_one_runs() -> None:
+@pytest.fixture
+def replays() -> Iterator[ReplayProcess]:
+    """The panel's replay worker, stopped after the test (as the server stops it)."""
+    yield REPLAYS
+    REPLAYS.close()
+
+
+def test_compare_refuses_a_second_press_while_one_runs(replays) -> None:
     task = catch_task(seed=0)
     settle(task)
     task.run_throw(task.random_throw())
@@ -156,3 +166,6 @@ def test_compare_replays_in_its_own_process_give_the_rows_of_a_replay_here() -> 
     with pytest.raises(RuntimeError, match="replay process died"):
         worker.replay_modes(throw, "toy", 3, params)
     assert worker.replay_modes(throw, "toy", 3, params) == rows  # ... is replaced
+    pid = worker.worker_pid()
+    worker.close()
+    assert not any(child.pid == pid for child in multiprocessing.active_children())

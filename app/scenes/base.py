@@ -7,6 +7,7 @@ use the task and the table alone.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 from app.overlays import Overlay
 from app.parameters import ParameterTable
@@ -18,6 +19,9 @@ class Scene:
     task: type[Task]
     table: ParameterTable
     overlays: tuple[Overlay, ...] = ()
+    stop_workers: Callable[[], None] | None = None
+    """Stops what the scene's live use started besides its task (the catch panel's replay
+    process); the server calls it when it stops."""
 
     @property
     def name(self) -> str:

@@ -140,4 +140,5 @@ CATCH = Scene(
         Plot("distance", (Series("hand-object (m)", "#d62728", 2),), _history, min_span=0.1),
         Plot("speed", (Series("relative speed (m/s)", "#2ca02c", 3),), _history, min_span=0.5),
     ),
+    stop_workers=REPLAYS.close,
 )
