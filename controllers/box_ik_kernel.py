@@ -83,17 +83,17 @@ def _box_ik(q, J, xi, S, damping, position_bounds, qd_min, qd_max, mu, start, ha
         weighted_twist[k] = S[k] * xi[k]
         for i in range(n):
             weighted[k, i] = S[k] * J[k, i]
-    H = np.zeros((n, n))
+    H = np.empty((n, n))
     g = np.zeros(n)
     for i in range(n):
-        H[i, i] = damping
         for k in range(m):
             g[i] -= weighted[k, i] * weighted_twist[k]
-        for j in range(n):
+        for j in range(i, n):  # H is symmetric: each product once, mirrored
             total = 0.0
             for k in range(m):
                 total += weighted[k, i] * weighted[k, j]
-            H[i, j] += total
+            H[i, j] = H[j, i] = total
+        H[i, i] += damping
     lower, upper = np.empty(n), np.empty(n)
     for i in range(n):
         lower[i] = min(max(mu * (position_bounds[0, i] - q[i]), qd_min[i]), qd_max[i])

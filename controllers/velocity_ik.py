@@ -265,6 +265,7 @@ class VelocityIK:
         ]
         self._task_weight_columns = [S[:, None] for S in self._task_weights]
         self._stacked_weights = np.concatenate(self._task_weights)
+        self._stacked_jacobian = np.zeros((self._stacked_weights.size, self.n_q))
         self._arm_sizes = [lim.n for lim in self.arm_limits]
         self._regularisation = w.damping * np.eye(self.n_q)
         self._no_slack = np.zeros(self.n_in)
@@ -351,8 +352,8 @@ class VelocityIK:
         if len(jacobians) == 1:
             J = np.ascontiguousarray(jacobians[0], dtype=float)
             xi = np.ascontiguousarray(twists[0], dtype=float)
-        else:
-            J = np.zeros((self._stacked_weights.size, self.n_q))
+        else:  # the arms' blocks into the stacked Jacobian, whose other entries stay zero
+            J = self._stacked_jacobian
             for task_rows, block, J_arm in zip(
                 self._task_rows, self._blocks, jacobians, strict=True
             ):

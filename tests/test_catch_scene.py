@@ -130,6 +130,13 @@ def test_bench_catch_reports_the_step_costs(tmp_path) -> None:
         "cobyla_softness_step_us_median",
     ):
         assert figures[key] > 0
+    # The ratios are of the medians the same file reports, and the file says what ran.
+    ratio = figures["controller_step_us_median"] / figures["physics_step_us_median"]
+    assert figures["controller_over_physics"] == pytest.approx(ratio)
+    speedup = figures["cobyla_softness_step_us_median"] / figures["softness_step_us_median"]
+    assert figures["speedup_vs_cobyla"] == pytest.approx(speedup)
+    assert figures["softness_problems"] >= 1 and figures["kernel"] == "numpy"
+    assert figures["command"].startswith("compliant-ds bench catch --throws 1 --json")
 
 
 @pytest.fixture
