@@ -2,8 +2,10 @@
 
 The golden file was written before the per-step caching of issue 18 and holds, for a few
 seeded contact trials (both protocols, both objectives, modulated and M = I, the uncertain
-surface) their assessment rows, and for short runs of the reach and contact scenes' default
-scripts a SHA-256 of every control step's joint state and command. Timings are not in it.
+surface) their assessment rows, for short runs of the reach and contact scenes' default
+scripts a SHA-256 of every control step's joint state and command, and the same for the dual
+scene's actions as `app.bench.dual` times them (a walk-in, a rod throw; added before the
+two-arm step's speed-ups of issue 25). Timings are not in it.
 
 When a change of behaviour is meant (a fidelity fix), write the file again and say why in
 the commit: ``UPDATE_GOLDEN=1 .venv/bin/python -m pytest -q tests/test_behaviour_unchanged.py``.
@@ -13,6 +15,7 @@ the file records them (`platform`) and the test is skipped, saying why, on anoth
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -25,6 +28,7 @@ import pytest
 import scipy
 
 from app.contact.assessment import run_trial
+from app.dual.task import DualTask
 from app.recording.screencast import ScriptPlayer, parse_script
 from app.registry import SCENES
 
@@ -40,6 +44,12 @@ CONTACT_TRIALS: dict[str, dict[str, Any]] = {
 }
 AFTER_CONTACT = 0.4  # s: the impact, its rebounds and the start of the slide
 SCENE_RUNS = {"reach": 2.5, "contact": 2.5}  # s of each scene's default script
+DUAL_RUNS: dict[str, dict[str, Any]] = {  # s of each action, until then or the grasp
+    "walk-in": {"action": "walk_in", "telemetry": False, "seconds": 3.5},  # as the scene runs
+    "walk-in with telemetry": {"action": "walk_in", "telemetry": True, "seconds": 3.5, "seed": 1},
+    "rod throw with telemetry": {"action": "throw_rod", "telemetry": True, "seconds": 1.2},
+}
+DUAL_WALK_SPEED = 1.25  # m/s: `app.bench.dual`'s walk-in
 
 
 def contact_row(name: str) -> dict[str, Any]:
@@ -63,6 +73,26 @@ def scene_trace(name: str, seconds: float) -> str:
     return digest.hexdigest()
 
 
+def dual_trace(name: str) -> str:
+    """SHA-256 of (qpos, qvel, ctrl) and the scene's history row after every control step of
+    one dual action (for its seconds or until the grasp), the IK's telemetry on or off."""
+    options = DUAL_RUNS[name]
+    task = DualTask(seed=options.get("seed", 0))
+    task.set_params(dataclasses.replace(task.params, walk_speed=DUAL_WALK_SPEED))
+    if options["telemetry"]:
+        task.ik.params = dataclasses.replace(task.ik.params, telemetry=True)
+    digest = hashlib.sha256()
+    sim = task.sim
+    getattr(task, options["action"])()
+    for _ in range(round(options["seconds"] / sim.control_dt)):
+        sim.step()
+        for array in (sim.data.qpos, sim.data.qvel, sim.data.ctrl, np.array(task.history[-1])):
+            digest.update(array.tobytes())
+        if task.grasped:
+            break
+    return digest.hexdigest()
+
+
 def platform() -> dict[str, Any]:
     """What the last bits depend on: the numerical libraries and this CPU's SIMD features."""
     config = np.show_config(mode="dicts")
@@ -77,6 +107,7 @@ def current() -> dict[str, Any]:
         "platform": platform(),
         "contact_rows": {name: contact_row(name) for name in CONTACT_TRIALS},
         "scene_traces": {name: scene_trace(name, s) for name, s in SCENE_RUNS.items()},
+        "dual_traces": {name: dual_trace(name) for name in DUAL_RUNS},
     }
 
 
@@ -99,3 +130,8 @@ def test_contact_trial_rows_are_unchanged(golden, name) -> None:
 @pytest.mark.parametrize("name", sorted(SCENE_RUNS))
 def test_scene_runs_step_for_step_unchanged(golden, name) -> None:
     assert scene_trace(name, SCENE_RUNS[name]) == golden["scene_traces"][name]
+
+
+@pytest.mark.parametrize("name", sorted(DUAL_RUNS))
+def test_dual_runs_step_for_step_unchanged(golden, name) -> None:
+    assert dual_trace(name) == golden["dual_traces"][name]
