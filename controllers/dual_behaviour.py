@@ -146,13 +146,31 @@ class Attractor(NamedTuple):
 
 def attractor(target: np.ndarray, virtual: VirtualPoint, allocation: Allocation) -> Attractor:
     """The point Theorem 2 says arm i converges to, with its derivatives."""
-    tau, tau_dot, tau_ddot = allocation
     offset = virtual.position - target
     return Attractor(
-        target + tau * offset,
-        tau * virtual.velocity + tau_dot * offset,
-        tau * virtual.acceleration + 2.0 * tau_dot * virtual.velocity + tau_ddot * offset,
+        *attractor_motion(target, offset, virtual.velocity, allocation),
+        attractor_acceleration(offset, virtual.velocity, virtual.acceleration, allocation),
     )
+
+
+def attractor_motion(
+    target: np.ndarray, offset: np.ndarray, virtual_velocity: np.ndarray, allocation: Allocation
+) -> tuple[np.ndarray, np.ndarray]:
+    """p_i and ṗ_i of `attractor`, from ``offset`` = ξ_i^V - ξ_i^d (they do not depend on
+    ξ̈_i^V)."""
+    tau, tau_dot, _ = allocation
+    return target + tau * offset, tau * virtual_velocity + tau_dot * offset
+
+
+def attractor_acceleration(
+    offset: np.ndarray,
+    virtual_velocity: np.ndarray,
+    virtual_acceleration: np.ndarray,
+    allocation: Allocation,
+) -> np.ndarray:
+    """p̈_i = τ_i ξ̈_i^V + 2τ̇_i ξ̇_i^V + τ̈_i (ξ_i^V - ξ_i^d) of `attractor`."""
+    tau, tau_dot, tau_ddot = allocation
+    return tau * virtual_acceleration + 2.0 * tau_dot * virtual_velocity + tau_ddot * offset
 
 
 class DualBehaviourDS:

@@ -144,18 +144,19 @@ class ArmMotion(NamedTuple):
 
 def interaction(
     arm: ArmMotion,
-    goal: Attractor,
+    goal: Attractor | tuple[np.ndarray, np.ndarray],
     matrices: tuple[np.ndarray, np.ndarray],
     allocation: Allocation,
     virtual_velocity: np.ndarray,
     reaching_offset: np.ndarray,
 ) -> np.ndarray:
-    """U_i of Eq. 4.4.9 from arm i's measured motion; ``reaching_offset`` is ξ_i^V - ξ_i^d
-    and ``matrices`` the A_1(θ), A_2(θ) arm i's DS uses this step (so U_i = τ_i ξ̈^V exactly
+    """U_i of Eq. 4.4.9 from arm i's measured motion; ``goal`` the attractor (p_i and ṗ_i
+    are read: an `Attractor` or those two alone), ``reaching_offset`` is ξ_i^V - ξ_i^d and
+    ``matrices`` the A_1(θ), A_2(θ) arm i's DS uses this step (so U_i = τ_i ξ̈^V exactly
     when the arm moves as its DS says)."""
     a1, a2 = matrices
     _, tau_dot, tau_ddot = allocation
-    explained = a1 @ (arm.position - goal.position) + a2 @ (arm.velocity - goal.velocity)
+    explained = a1 @ (arm.position - goal[0]) + a2 @ (arm.velocity - goal[1])
     return (
         arm.acceleration
         - explained

@@ -27,7 +27,6 @@ Fig. 4.7) and τ stays at τ(0): each arm stays with its own target.
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 from collections.abc import Sequence
 from typing import Literal, NamedTuple
@@ -38,11 +37,12 @@ from app.dual.objects import MarkerMeasurement
 from app.sim.robot import Arm
 from controllers.dual_behaviour import (
     Allocation,
+    Attractor,
     DualBehaviourDS,
     SynchronisationAllocation,
     SynchronisationParams,
-    VirtualPoint,
-    attractor,
+    attractor_acceleration,
+    attractor_motion,
     coupling,
 )
 from controllers.joint_workspace import JointIntercept, JointWorkspace
@@ -112,14 +112,15 @@ class DualParams:
                 raise ValueError(f"{name} must be positive, got {value}")
 
 
-def measured_motion(arm: Arm) -> ArmMotion:
+def measured_motion(arm: Arm, jacobian: np.ndarray | None = None) -> ArmMotion:
     """An arm's measured end-effector motion from the simulator: ξ, ξ̇ = Jq̇ and
-    ξ̈ = Jq̈ + J̇q̇ with q̈ the joint accelerations of the last physics step (MuJoCo's qacc)."""
-    jacobian = arm.jacobian()[:3]
+    ξ̈ = Jq̈ + J̇q̇ with q̈ the joint accelerations of the last physics step (MuJoCo's qacc);
+    ``jacobian``: the site's (6, 7) `Arm.jacobian` if already computed at this state."""
+    jacobian = (arm.jacobian() if jacobian is None else jacobian)[:3]
     qd = arm.qd
     qdd = arm.data.qacc[arm.dof_adr]
     return ArmMotion(
-        arm.site_pose().position,
+        arm.data.site_xpos[arm.tool_site].copy(),
         jacobian @ qd,
         jacobian @ qdd + arm.jacobian_dot()[:3] @ qd,
     )
@@ -135,6 +136,10 @@ class ArmCommand(NamedTuple):
 
 @dataclasses.dataclass
 class DualTelemetry:
+    """The coordination after its latest step. The per-arm arrays derived from it (virtual
+    points, attractors, interactions, reaching points, hand distances) are built when read
+    (ours, issue 25: the scene reads a few at its frame rate, a headless run none of them)."""
+
     time: float = 0.0
     taus: tuple[float, float] = (0.0, 0.0)
     gamma: float = 0.0
@@ -142,13 +147,47 @@ class DualTelemetry:
     first_intercept_time: float | None = None  # when the first feasible intercept was found
     virtual_position: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     virtual_velocity: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
-    virtual_points: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((2, 3)))
-    attractors: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((2, 3)))
     object_position: np.ndarray | None = None  # the estimated centre ξ^O
-    reaching_points: np.ndarray | None = None  # each arm's perceived point on the object
-    hand_distances: np.ndarray | None = None  # ‖ξ_i^R - its perceived reaching point‖
-    interactions: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((2, 3)))
     intercept_updates: int = 0
+    offsets: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((2, 3)))
+    """o_i of each arm's reaching point on the virtual object."""
+    arm_attractors: Sequence[np.ndarray] = (np.zeros(3), np.zeros(3))  # p_i
+    arm_interactions: Sequence[np.ndarray] = (np.zeros(3), np.zeros(3))  # U_i
+    reaching_offsets: np.ndarray | None = None
+    """The markers' offsets from ξ^O in the arms' order (with ``object_position``)."""
+    hand_positions: Sequence[np.ndarray] | None = None  # ξ_i^R when ξ^O was last estimated
+
+    @property
+    def virtual_points(self) -> np.ndarray:
+        return self.virtual_position + self.offsets
+
+    @property
+    def attractors(self) -> np.ndarray:
+        return np.array(self.arm_attractors)
+
+    @property
+    def interactions(self) -> np.ndarray:
+        return np.array(self.arm_interactions)
+
+    @property
+    def reaching_points(self) -> np.ndarray | None:
+        """Each arm's perceived point on the object."""
+        if self.object_position is None or self.reaching_offsets is None:
+            return None
+        return self.object_position + self.reaching_offsets
+
+    @property
+    def hand_distances(self) -> np.ndarray | None:
+        """‖ξ_i^R - its perceived reaching point‖."""
+        points = self.reaching_points
+        if points is None or self.hand_positions is None:
+            return None
+        return np.linalg.norm(np.stack(self.hand_positions) - points, axis=1)
+
+
+_FIT_CAPACITY = 512
+"""Rows a `SlidingFit` holds before it compacts (ours: two seconds of a 240 Hz stream, four
+times the longest window, so compacting is rare; it grows if a window needs more)."""
 
 
 class SlidingFit:
@@ -158,22 +197,38 @@ class SlidingFit:
     def __init__(self, window_s: float, gravity: np.ndarray) -> None:
         self.window_s = window_s
         self.gravity = np.asarray(gravity, dtype=float)
-        self._samples: collections.deque[tuple[float, np.ndarray]] = collections.deque()
+        # The samples in arrival order, rows [_first, _end) of two buffers (ours: a fit at
+        # every control step reads them as arrays, without building them from a list).
+        self._times = np.empty(_FIT_CAPACITY)
+        self._positions = np.empty((_FIT_CAPACITY, 3))
+        self.reset()
 
     def reset(self) -> None:
-        self._samples.clear()
+        self._first = self._end = 0
 
     def add(self, t: float, position: np.ndarray) -> None:
-        self._samples.append((t, position))
+        if self._end == len(self._times):  # full: the live rows moved to the front, or grown
+            live = self._end - self._first
+            if live > len(self._times) // 2:
+                self._times = np.concatenate([self._times, np.empty(len(self._times))])
+                self._positions = np.concatenate([self._positions, np.empty_like(self._positions)])
+            self._times[:live] = self._times[self._first : self._end]
+            self._positions[:live] = self._positions[self._first : self._end]
+            self._first, self._end = 0, live
+        self._times[self._end] = t
+        self._positions[self._end] = position
+        self._end += 1
 
     def fit(self, now: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Position and velocity at ``now``; None with fewer than three samples in the window."""
-        while self._samples and self._samples[0][0] < now - self.window_s:
-            self._samples.popleft()
-        if len(self._samples) < 3:
+        oldest = now - self.window_s
+        times = self._times
+        while self._first < self._end and times[self._first] < oldest:
+            self._first += 1
+        if self._end - self._first < 3:
             return None
-        tau = np.array([s[0] - now for s in self._samples])
-        y = np.array([s[1] for s in self._samples]) - 0.5 * tau[:, None] ** 2 * self.gravity
+        tau = times[self._first : self._end] - now
+        y = self._positions[self._first : self._end] - 0.5 * tau[:, None] ** 2 * self.gravity
         # Normal equations of y = p + vτ.
         n, s1, s2 = float(tau.size), float(tau.sum()), float(tau @ tau)
         sy, sty = y.sum(axis=0), tau @ y
@@ -345,7 +400,14 @@ class DualCoordinator:
         intercept = tel.intercept
         fitted = self.estimate.state(t)
         obj = self._object_motion(t, intercept, fitted)
-        allocations = self._allocations(obj)
+        coupled = intercept is not None and self.params.tau_mode == "auto"
+        # G and Ġ of Eq. 4.4.7 once a step: the rates of τ now and its step at the end.
+        g, g_dot = (
+            coupling(obj.position, obj.velocity, obj.acceleration,
+                     self.params.synchronisation.epsilon)
+            if coupled else (0.0, 0.0)
+        )  # fmt: skip
+        allocations = self._allocations(g, g_dot)
         coordination = (
             self.coordination.rates(obj.position, obj.velocity)
             if intercept is not None
@@ -355,29 +417,26 @@ class DualCoordinator:
         origin = intercept.centre if intercept is not None else self.rest
         vo = self.virtual
         # A_i(θ) scheduled once per arm, at the error of its desired state (4.4.1); U_i
-        # (4.4.9) is what the same DS does not explain of the measured motion.
-        scheduled, interactions = [], []
+        # (4.4.9) is what the same DS does not explain of the measured motion. p_i and ṗ_i
+        # do not depend on ξ̈^V, which needs the U_i: p̈_i follows once 4.4.8 gave it.
+        scheduled, interactions, reaches, goals = [], [], [], []
         for i, (arm, desired) in enumerate(zip(arms, self.desired, strict=True)):
-            point = VirtualPoint(vo.position + offsets[i], vo.velocity, np.zeros(3))
-            goal = attractor(self.own_targets[i], point, allocations[i])
-            matrices = self.ds.matrices(
-                desired.position - goal.position, desired.velocity - goal.velocity
-            )
+            reach = vo.position + offsets[i] - self.own_targets[i]  # ξ_i^V - ξ_i^d
+            goal = attractor_motion(self.own_targets[i], reach, vo.velocity, allocations[i])
+            matrices = self.ds.matrices(desired.position - goal[0], desired.velocity - goal[1])
             scheduled.append(matrices)
             interactions.append(
-                interaction(
-                    arm, goal, matrices, allocations[i], vo.velocity,
-                    point.position - self.own_targets[i],
-                )
-            )  # fmt: skip
+                interaction(arm, goal, matrices, allocations[i], vo.velocity, reach)
+            )
+            reaches.append(reach)
+            goals.append(goal)
         taus = [a.tau for a in allocations]
         acc_v = vo.acceleration(origin, obj, coordination, taus, interactions)
         commands = []
-        goals = []
         for i, desired in enumerate(self.desired):
-            point = VirtualPoint(vo.position + offsets[i], vo.velocity, acc_v)
-            goal = attractor(self.own_targets[i], point, allocations[i])
-            goals.append(goal.position)
+            goal = Attractor(
+                *goals[i], attractor_acceleration(reaches[i], vo.velocity, acc_v, allocations[i])
+            )
             acc = self.ds.acceleration(desired.position, desired.velocity, goal, scheduled[i])
             velocity = desired.velocity + dt * acc
             commands.append(ArmCommand(desired.position + dt * velocity, velocity, acc))
@@ -385,9 +444,7 @@ class DualCoordinator:
         self._record(t, arms, fitted, allocations, coordination, offsets, goals, interactions)
         vo.step(acc_v, dt)
         if intercept is not None:
-            if self.params.tau_mode == "auto":
-                epsilon = self.params.synchronisation.epsilon
-                g, _ = coupling(obj.position, obj.velocity, obj.acceleration, epsilon)
+            if coupled:
                 for allocation in self.allocations:
                     allocation.step(g, dt)
             self.coordination.step(float(np.linalg.norm(obj.position)), dt)
@@ -459,14 +516,12 @@ class DualCoordinator:
             position, velocity = fitted
         return ObjectMotion(position - intercept.centre, velocity, self.predictor.gravity.copy())
 
-    def _allocations(self, obj: ObjectMotion) -> list[Allocation]:
+    def _allocations(self, g: float, g_dot: float) -> list[Allocation]:
+        """τ_i and its rates, from G and Ġ (4.4.7) while an intercept exists."""
         if self.params.tau_mode == "held":
             return [Allocation(tau, 0.0, 0.0) for tau in self.params.tau_held]
         if self.telemetry.intercept is None:
             return [Allocation(a.tau, 0.0, 0.0) for a in self.allocations]
-        g, g_dot = coupling(
-            obj.position, obj.velocity, obj.acceleration, self.params.synchronisation.epsilon
-        )
         return [a.rates(g, g_dot) for a in self.allocations]
 
     def _offsets(self, intercept: JointIntercept | None) -> np.ndarray:
@@ -484,12 +539,11 @@ class DualCoordinator:
         tel.gamma = coordination.gamma
         tel.virtual_position = vo.position.copy()
         tel.virtual_velocity = vo.velocity.copy()
-        tel.virtual_points = vo.position + offsets
-        tel.attractors = np.array(goals)
-        tel.interactions = np.array(interactions)
+        tel.offsets = offsets
+        tel.arm_attractors = [goal[0] for goal in goals]
+        tel.arm_interactions = interactions
         if fitted is not None and self.estimate.offsets is not None:
             tel.object_position = fitted[0]
             order = list(tel.intercept.assignment) if tel.intercept is not None else [0, 1]
-            tel.reaching_points = fitted[0] + self.estimate.offsets[order]
-            hands = np.stack([a.position for a in arms])
-            tel.hand_distances = np.linalg.norm(hands - tel.reaching_points, axis=1)
+            tel.reaching_offsets = self.estimate.offsets[order]
+            tel.hand_positions = [a.position for a in arms]

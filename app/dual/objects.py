@@ -45,6 +45,7 @@ and covering ``unmeasured_share`` of the time (a two-state Markov chain).
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import functools
 import math
@@ -62,6 +63,8 @@ from controllers.so3 import cross3, yaw_matrix
 from controllers.trajectory_prediction import GRAVITY, ballistic_throw
 
 MIRROR_X = np.array([-1.0, 1.0, 1.0])
+_UP = np.array([0.0, 0.0, 1.0])
+_UP.flags.writeable = False
 
 
 def open_hand_rise() -> float:
@@ -115,13 +118,21 @@ class DualObject:
     def body(self) -> str:
         return f"dual_{self.name}"
 
+    @functools.cached_property
+    def _local_points(self) -> np.ndarray:
+        return np.asarray(self.reaching_points, dtype=float)
+
+    @functools.cached_property
+    def _local_normals(self) -> np.ndarray:
+        return np.asarray(self.approach, dtype=float)
+
     def points(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
         """World reaching points (markers) at a pose: (N, 3)."""
-        return np.asarray(position) + np.asarray(self.reaching_points) @ np.asarray(rotation).T
+        return np.asarray(position) + self._local_points @ np.asarray(rotation).T
 
     def hand_points(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
         """World goals of the palm sites at a pose (the true ones, for scoring): (N, 3)."""
-        normals = np.asarray(self.approach) @ np.asarray(rotation).T
+        normals = self._local_normals @ np.asarray(rotation).T
         return self.points(position, rotation) - self.site_depth * normals
 
 
@@ -209,11 +220,10 @@ def place_object(
     rotation: np.ndarray,
 ) -> None:
     """Move an object's mocap body to a pose (call before the physics step)."""
-    mocap = model.body_mocapid[model.body(OBJECTS[name].body).id]
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECTS[name].body)
+    mocap = model.body_mocapid[body]
     data.mocap_pos[mocap] = position
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.asarray(rotation, dtype=float).ravel())
-    data.mocap_quat[mocap] = quat
+    mujoco.mju_mat2Quat(data.mocap_quat[mocap], np.asarray(rotation, dtype=float).ravel())
 
 
 class HandGoals(NamedTuple):
@@ -237,7 +247,7 @@ def marker_frame(markers: np.ndarray) -> np.ndarray:
 def hand_goals(obj: DualObject, markers: np.ndarray) -> HandGoals:
     """The hands' goals from measured markers: each marker moved in against its approach
     normal by the site depth, the palm facing into the object (module docstring)."""
-    normals = np.asarray(obj.approach) @ marker_frame(markers).T
+    normals = obj._local_normals @ marker_frame(markers).T
     return HandGoals(np.asarray(markers, dtype=float) - obj.site_depth * normals, -normals)
 
 
@@ -326,21 +336,34 @@ class Walk:
         """Time until the person stands at the last waypoint (s)."""
         return float(self.lengths.sum() / self.speed)
 
-    def _line(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        s = min(max(t, 0.0) * self.speed, float(self.lengths.sum()))
+    @functools.cached_property
+    def _segments(self) -> tuple[float, list[float], list[float], np.ndarray]:
+        """What every `pose` reads: the path's length, each leg's end and start along it
+        (m) and each leg's unit direction (a row each)."""
         ends = np.cumsum(self.lengths)
-        k = min(int(np.searchsorted(ends, s)), len(self.lengths) - 1)
-        start = ends[k] - self.lengths[k]
-        direction = (self.waypoints[k + 1] - self.waypoints[k]) / self.lengths[k]
-        moving = 0.0 <= t < self.duration
-        return self.waypoints[k] + (s - start) * direction, direction * self.speed * moving
+        directions = np.diff(self.waypoints, axis=0) / self.lengths[:, None]
+        starts = ends - self.lengths
+        return float(self.lengths.sum()), ends.tolist(), starts.tolist(), directions
 
-    def pose(self, t: float) -> Pose:
-        centre, velocity = self._line(t)
+    @functools.cached_property
+    def _side(self) -> np.ndarray:
+        """The horizontal unit vector across the walk (the lateral sway's direction)."""
         heading = self.waypoints[-1] - self.waypoints[0]
         side = np.array([-heading[1], heading[0], 0.0])
         side /= max(np.linalg.norm(side), 1e-12)
-        up = np.array([0.0, 0.0, 1.0])
+        return side
+
+    def _line(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        total, ends, starts, directions = self._segments
+        s = min(max(t, 0.0) * self.speed, total)
+        k = min(bisect.bisect_left(ends, s), len(ends) - 1)  # np.searchsorted's "left"
+        direction = directions[k]
+        moving = 0.0 <= t < self.duration
+        return self.waypoints[k] + (s - starts[k]) * direction, direction * self.speed * moving
+
+    def pose(self, t: float) -> Pose:
+        centre, velocity = self._line(t)
+        side, up = self._side, _UP
         sw, p = self.sway, self.phases
         w_stride, w_drift = 2 * math.pi * sw.stride_hz, 2 * math.pi * sw.drift_hz
         walking = 1.0 if t < self.duration else 0.3  # standing, the hands still sway a little

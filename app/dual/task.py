@@ -233,6 +233,7 @@ class DualTask(Task):
         self.object_name = "box"
         self.motion: Motion | None = None
         self.motion_start = 0.0
+        self._pose_memo: tuple[Motion, float, Pose] | None = None
         self.landed = False
         for name in OBJECTS:
             place_object(self.sim.model, self.sim.data, name, parking_position(name), np.eye(3))
@@ -339,7 +340,15 @@ class DualTask(Task):
     def current_pose(self) -> Pose:
         if self.motion is None:
             return self.object_pose
-        return self.motion.pose(self.sim.time - self.motion_start)
+        t = self.sim.time - self.motion_start
+        # The pose after a period's physics (`_watch`) is the next control step's: computed
+        # once (ours: the motion is a function of time alone).
+        memo = self._pose_memo
+        if memo is not None and memo[0] is self.motion and memo[1] == t:
+            return memo[2]
+        pose = self.motion.pose(t)
+        self._pose_memo = (self.motion, t, pose)
+        return pose
 
     def _land(self, pose: Pose) -> Pose:
         """A flying object that reaches the floor stops there, at rest (ours: the mocap
@@ -384,24 +393,27 @@ class DualTask(Task):
             self._record(t, goals)
             return
         measurement = self.capture.observe(t, obj.points(pose.position, pose.rotation))
+        # Each site's Jacobian once a step: the measured motion and the IK read the same.
+        jacobians = [arm.jacobian() for arm in sim.arms]
+        arms = [measured_motion(arm, J) for arm, J in zip(sim.arms, jacobians, strict=True)]
+        hands = np.array([a.position for a in arms])
         if measurement is not None:
             seen = hand_goals(obj, measurement.markers)
             self.palm_normals = seen.palm_normals
-            points = approach_goals(seen.points, -seen.palm_normals, self._hands(),
+            points = approach_goals(seen.points, -seen.palm_normals, hands,
                                     self._assignment())  # fmt: skip
             measurement = MarkerMeasurement(measurement.time, points)
-        arms = [measured_motion(arm) for arm in sim.arms]
         commands = self.coordinator.step(t, dt, arms, measurement)
         turns = self._palm_turns()
         twists = [
             np.concatenate([c.velocity + TRACKING_GAIN * (c.position - a.position), turn])
             for c, a, turn in zip(commands, arms, turns, strict=True)
         ]
-        step = self.ik.solve(sim.data, twists)
+        step = self.ik.solve(sim.data, twists, jacobians)
         for index in range(2):
             self.command_joint_velocities(index, step.qdot[7 * index : 7 * index + 7])
         self.ik_telemetry = step.telemetry
-        gaps = self._record(t, goals)
+        gaps = self._record(t, goals, hands)
         if float(gaps.max()) < self.params.grasp_distance:  # both end-effectors (§4.6.1.2)
             for arm in sim.arms:
                 arm.set_hand_closure(1.0)
@@ -421,8 +433,9 @@ class DualTask(Task):
         taus = self.coordinator.telemetry.taus
         order = self._assignment()
         turns = []
+        site_xmat = self.sim.data.site_xmat
         for index, arm in enumerate(self.sim.arms):
-            normal = arm.site_pose().rotation[:, 2]
+            normal = site_xmat[arm.tool_site, 2::3]  # the palm normal: the rotation's z column
             goal = self.own_palm_normals[index]
             if self.palm_normals is not None:
                 mixed = (1 - taus[index]) * goal + taus[index] * self.palm_normals[order[index]]
@@ -431,15 +444,17 @@ class DualTask(Task):
             turns.append(ORIENTATION_GAIN * cross3(normal, goal))
         return turns
 
-    def _record(self, t: float, goals: np.ndarray) -> np.ndarray:
+    def _record(self, t: float, goals: np.ndarray, hands: np.ndarray | None = None) -> np.ndarray:
         tel = self.coordinator.telemetry
-        gaps = self.hand_gaps(goals)
+        gaps = self.hand_gaps(goals, hands)
         self.history.append((t, *tel.taus, tel.gamma, *gaps))
         return gaps
 
-    def hand_gaps(self, goals: np.ndarray) -> np.ndarray:
-        """Each palm site's distance to its true goal (the assignment in force)."""
-        return np.linalg.norm(self._hands() - goals[self._assignment()], axis=1)
+    def hand_gaps(self, goals: np.ndarray, hands: np.ndarray | None = None) -> np.ndarray:
+        """Each palm site's distance to its true goal (the assignment in force); ``hands``:
+        the sites' positions if already read this step."""
+        hands = self._hands() if hands is None else hands
+        return np.linalg.norm(hands - goals[self._assignment()], axis=1)
 
     def view_centre(self) -> np.ndarray:
         # (ours) between the arms and the incoming object

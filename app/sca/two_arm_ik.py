@@ -152,15 +152,24 @@ class DualArmIK:
         return self._iks[n_in]
 
     # -- the control step ------------------------------------------------------------------
-    def solve(self, data: mujoco.MjData, twists: Sequence[np.ndarray]) -> DualArmStep:
-        """q̇ (14,) for the desired hand twists (per arm ``task_dims[i]`` numbers, linear first)."""
+    def solve(
+        self,
+        data: mujoco.MjData,
+        twists: Sequence[np.ndarray],
+        site_jacobians: Sequence[np.ndarray] | None = None,
+    ) -> DualArmStep:
+        """q̇ (14,) for the desired hand twists (per arm ``task_dims[i]`` numbers, linear
+        first); ``site_jacobians``: the arms' (6, 7) `Arm.jacobian` if the caller already
+        computed them at this state."""
         if len(twists) != 2:
             raise ValueError("give one twist per arm")
         start = time.perf_counter_ns()
         q = np.concatenate([arm.q for arm in self.arms])
-        jacobians = [
-            arm.jacobian()[:dim] for arm, dim in zip(self.arms, self.params.task_dims, strict=True)
-        ]
+        if site_jacobians is None:
+            site_jacobians = [arm.jacobian() for arm in self.arms]
+        elif len(site_jacobians) != 2:
+            raise ValueError("give one site Jacobian per arm")
+        jacobians = [J[:dim] for J, dim in zip(site_jacobians, self.params.task_dims, strict=True)]
         rows = self.rows.build(data)
         ik = self._velocity_ik()
         if self.params.solver == "proxsuite":
