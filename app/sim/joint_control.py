@@ -108,6 +108,8 @@ class JointController:
         self._w2, self._2w = g.filter_frequency**2, 2.0 * g.filter_frequency
         self._wc2, self._2wc = g.tracking_frequency**2, 2.0 * g.tracking_frequency
         self._damping_gain = 2.0 * g.damping_ratio * np.sqrt(self.stiffness)
+        self._lowest_speeds = -self.speed_limits
+        self._guard_speeds = _SPEED_GUARD_SHARE * self.speed_limits
         self.steps = 0
         self.saturated_steps = 0
         self.reset(q)
@@ -151,7 +153,7 @@ class JointController:
             self.qd_ref - self.qd_f
         )
         qd_next = self.qd_f + dt * np.minimum(np.maximum(accel, -single), single)
-        qd_next = np.minimum(np.maximum(qd_next, -limits), limits)
+        qd_next = np.minimum(np.maximum(qd_next, self._lowest_speeds), limits)
         self.qdd_f = (qd_next - self.qd_f) / dt
         # The feedback compares the filter's state now with the measured state now; the
         # feed-forward is the filter's acceleration over the coming period.
@@ -162,9 +164,9 @@ class JointController:
             accel = self.qdd_f + self._wc2 * error + self._2wc * error_rate
         else:
             spring = self.stiffness * error + self._damping_gain * np.sqrt(
-                np.diag(mass_matrix)
+                mass_matrix.diagonal()
             ) * error_rate  # fmt: skip
-            if not np.any(np.abs(qd) > _SPEED_GUARD_SHARE * limits):
+            if not (np.abs(qd) > self._guard_speeds).any():
                 return self._counted(spring + mass_matrix @ self.qdd_f + h)
             # Near a speed limit: the same torque through its acceleration, for the guard.
             accel = self.qdd_f + np.linalg.solve(mass_matrix, spring)
@@ -174,7 +176,7 @@ class JointController:
 
     def _counted(self, tau: np.ndarray) -> np.ndarray:
         self.steps += 1
-        if np.any(np.abs(tau) >= self.torque_limits):
+        if (np.abs(tau) >= self.torque_limits).any():
             self.saturated_steps += 1
         return tau
 

@@ -114,7 +114,7 @@ class Simulation:
 
     def is_finite(self) -> bool:
         d = self.data
-        return bool(np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
+        return bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
 
     # -- mouse perturbation ----------------------------------------------------------------
     def grab(self, body_id: int, world_point: np.ndarray) -> None:
