@@ -169,6 +169,8 @@ class SoftCatchingDS:
 
     def matrices(self, xi: np.ndarray, xi_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         k = self.speed_factor
+        if k == 1.0:  # the model as learned: the scalings below would change no bit
+            return self.model.scheduled_matrices(xi, xi_dot)
         a1, a2 = self.model.scheduled_matrices(xi, xi_dot / k)
         return k * k * a1, k * a2
 

@@ -31,6 +31,7 @@ import numpy as np
 
 from app.dual.objects import OBJECTS
 from app.dual.trial import PASSED_M, STILL_S, STILL_SPEED
+from controllers.so3 import norm3
 
 WALK_SETTLE_S = 6.0
 """s a walk-in or handover runs beyond the walk (ours: the hands meet the box well within
@@ -156,7 +157,7 @@ class Attempt:
         elif landed:
             ended = "landed"
         else:
-            if float(np.linalg.norm(velocity)) < STILL_SPEED:
+            if norm3(velocity) < STILL_SPEED:
                 self._still_since = t if self._still_since is None else self._still_since
                 if t - self._still_since > STILL_S:
                     ended = "still"

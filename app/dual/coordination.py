@@ -47,6 +47,7 @@ from controllers.dual_behaviour import (
 )
 from controllers.joint_workspace import JointIntercept, JointWorkspace
 from controllers.lpv import SecondOrderLPV
+from controllers.so3 import norm3
 from controllers.trajectory_prediction import GRAVITY, BallisticPredictor, PredictionParams
 from controllers.virtual_object import (
     ArmMotion,
@@ -289,9 +290,7 @@ class CarriedPredictor:
             self._first = position.copy()
         # Predicted once the object has moved start_distance from where its track began,
         # and from then on (a box brought back near its start is still predicted).
-        if self._line is None and (
-            np.linalg.norm(position - self._first) < self.params.start_distance
-        ):
+        if self._line is None and (norm3(position - self._first) < self.params.start_distance):
             return False
         fitted = self._fit.fit(t)
         if fitted is None:
@@ -447,7 +446,7 @@ class DualCoordinator:
             if coupled:
                 for allocation in self.allocations:
                     allocation.step(g, dt)
-            self.coordination.step(float(np.linalg.norm(obj.position)), dt)
+            self.coordination.step(norm3(obj.position), dt)
         return commands
 
     def _perceive(self, t: float, measurement: MarkerMeasurement, arms: Sequence[ArmMotion]):
@@ -462,7 +461,7 @@ class DualCoordinator:
         if (
             previous is not None
             and previous.time < t
-            and float(np.linalg.norm(centre - previous.centre)) > LEFT_INTERCEPT_M
+            and norm3(centre - previous.centre) > LEFT_INTERCEPT_M
         ):
             self._new_approach()
             previous = None

@@ -59,12 +59,11 @@ from app.sim.perception import MotionCapture, MotionCaptureParams
 from app.sim.robot import hand_joint_targets
 from app.sim.robot_models import PALM_SITE_HEIGHT, PALM_SURFACE, hand_mjcf
 from app.sim.scene_builder import PEDESTAL_HEIGHT
-from controllers.so3 import cross3, yaw_matrix
+from controllers.so3 import cross3, norm3, yaw_matrix
 from controllers.trajectory_prediction import GRAVITY, ballistic_throw
 
 MIRROR_X = np.array([-1.0, 1.0, 1.0])
-_UP = np.array([0.0, 0.0, 1.0])
-_UP.flags.writeable = False
+_UP_LIST = (0.0, 0.0, 1.0)
 
 
 def open_hand_rise() -> float:
@@ -238,9 +237,9 @@ def marker_frame(markers: np.ndarray) -> np.ndarray:
     vertical made orthogonal to it, x = y × z (the objects here turn about z only)."""
     markers = np.asarray(markers, dtype=float)
     y = markers[-1] - markers[0]
-    y /= max(float(np.linalg.norm(y)), 1e-12)
+    y /= max(norm3(y), 1e-12)
     z = np.array([0.0, 0.0, 1.0]) - y[2] * y
-    z /= max(float(np.linalg.norm(z)), 1e-12)
+    z /= max(norm3(z), 1e-12)
     return np.column_stack([cross3(y, z), y, z])
 
 
@@ -363,20 +362,24 @@ class Walk:
 
     def pose(self, t: float) -> Pose:
         centre, velocity = self._line(t)
-        side, up = self._side, _UP
-        sw, p = self.sway, self.phases
+        sw, p = self.sway, self.phases.tolist()
         w_stride, w_drift = 2 * math.pi * sw.stride_hz, 2 * math.pi * sw.drift_hz
         walking = 1.0 if t < self.duration else 0.3  # standing, the hands still sway a little
-        offset = walking * (
-            sw.lateral * math.sin(w_stride * t + p[0]) * side
-            + sw.vertical * math.sin(2 * w_stride * t + p[1]) * up
-        ) + sw.drift * (math.sin(w_drift * t + p[2]) * side + math.sin(w_drift * t + p[3]) * up)
-        offset_rate = walking * (
-            sw.lateral * w_stride * math.cos(w_stride * t + p[0]) * side
-            + sw.vertical * 2 * w_stride * math.cos(2 * w_stride * t + p[1]) * up
-        ) + sw.drift * w_drift * (
-            math.cos(w_drift * t + p[2]) * side + math.cos(w_drift * t + p[3]) * up
-        )
+        # The sway along the side and up directions, written per coordinate (3-vectors: a
+        # dozen numpy calls less a step, the same products and sums in the same order).
+        lateral = sw.lateral * math.sin(w_stride * t + p[0])
+        vertical = sw.vertical * math.sin(2 * w_stride * t + p[1])
+        drift_side, drift_up = math.sin(w_drift * t + p[2]), math.sin(w_drift * t + p[3])
+        lateral_rate = sw.lateral * w_stride * math.cos(w_stride * t + p[0])
+        vertical_rate = sw.vertical * 2 * w_stride * math.cos(2 * w_stride * t + p[1])
+        drift_gain = sw.drift * w_drift
+        rate_side, rate_up = math.cos(w_drift * t + p[2]), math.cos(w_drift * t + p[3])
+        offset, offset_rate = [], []
+        for side, up in zip(self._side.tolist(), _UP_LIST, strict=True):
+            offset.append(walking * (lateral * side + vertical * up)
+                          + sw.drift * (drift_side * side + drift_up * up))  # fmt: skip
+            offset_rate.append(walking * (lateral_rate * side + vertical_rate * up)
+                               + drift_gain * (rate_side * side + rate_up * up))  # fmt: skip
         return Pose(centre + offset, yaw_matrix(self.yaw + 0.03 * math.sin(w_drift * t + p[4])),
                     velocity + offset_rate)  # fmt: skip
 

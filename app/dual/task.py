@@ -88,7 +88,7 @@ from app.sim.learned_models import load_catching_ds, load_catching_workspace
 from app.sim.scene_builder import DEFAULT_TWO_ARM_OFFSET, PEDESTAL_HEIGHT, ArmPlacement, two_arms
 from app.sim.simulation import Simulation
 from controllers.joint_workspace import place_workspaces
-from controllers.so3 import cross3
+from controllers.so3 import cross3, norm3
 
 GRASP_DISTANCE = 0.02
 """m: a hand closes within this distance of its reaching point (§4.6.1: success within 2 cm)."""
@@ -149,7 +149,7 @@ def approach_goals(
     for arm, point in enumerate(assignment):
         error = hands[arm] - goals[point]
         along = float(error @ normals[point])
-        off_line = float(np.linalg.norm(error - along * normals[point]))
+        off_line = norm3(error - along * normals[point])
         moved[point] += min(off_line, APPROACH_MAX) * normals[point]
     return moved
 
@@ -439,7 +439,7 @@ class DualTask(Task):
             goal = self.own_palm_normals[index]
             if self.palm_normals is not None:
                 mixed = (1 - taus[index]) * goal + taus[index] * self.palm_normals[order[index]]
-                norm = float(np.linalg.norm(mixed))
+                norm = norm3(mixed)
                 goal = mixed / norm if norm > 1e-6 else self.palm_normals[order[index]]
             turns.append(ORIENTATION_GAIN * cross3(normal, goal))
         return turns

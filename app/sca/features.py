@@ -66,20 +66,21 @@ class SCAFeatures:
         model = self.model
         self._base = [model.body(f"{arm.prefix}base").id for arm in arms]
         self._anchors = [
-            [model.body(f"{arm.prefix}{name}").id for name in _ANCHOR_BODIES] for arm in arms
+            np.array([model.body(f"{arm.prefix}{name}").id for name in _ANCHOR_BODIES])
+            for arm in arms
         ]
         self._jacp = np.zeros((3, model.nv))
         self._anchor_jac = np.zeros((5, 3, N_JOINTS))  # base row stays zero
+        self._anchor_buffer = np.empty((5, 3))
 
     def _anchor_positions(self, k: int) -> np.ndarray:
-        data, arm = self.data, self.arms[k]
-        return np.vstack(
-            [
-                data.xpos[self._base[k]],
-                data.xpos[self._anchors[k]],
-                data.site_xpos[arm.tool_site],
-            ]
-        )
+        """[base, shoulder, elbow, wrist, end-effector] of arm k (5, 3), in a buffer the
+        next call overwrites."""
+        data, arm, anchors = self.data, self.arms[k], self._anchor_buffer
+        anchors[0] = data.xpos[self._base[k]]
+        anchors[1:4] = data.xpos[self._anchors[k]]
+        anchors[4] = data.site_xpos[arm.tool_site]
+        return anchors
 
     def values(self) -> np.ndarray:
         """The (36,) feature vector only (no Jacobian), e.g. for labelling samples."""

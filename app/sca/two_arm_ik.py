@@ -196,7 +196,7 @@ class DualArmIK:
             gamma_exact = self.params.barrier.gamma(clearance_exact)
         error = math.sqrt(
             sum(
-                float(np.sum((J @ qdot[7 * i : 7 * i + 7] - np.asarray(t)) ** 2))
+                float(((J @ qdot[7 * i : 7 * i + 7] - np.asarray(t)) ** 2).sum())
                 for i, (J, t) in enumerate(zip(jacobians, twists, strict=True))
             )
         )
