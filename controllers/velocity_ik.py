@@ -327,7 +327,7 @@ class VelocityIK:
         if self.solver == "auto":
             qdot = solve_box_qp(objective.H, objective.g, lower, upper, start=self._previous)
             self._previous = qdot
-            if not self.n_in or np.all(C_q @ qdot <= u_q):
+            if not self.n_in or (C_q @ qdot <= u_q).all():
                 return IKSolution(qdot, _task_error(objective, qdot), self._no_slack, 0, True, True)
         return self._solve_proxsuite(objective, C_q, u_q)
 
@@ -406,7 +406,7 @@ class VelocityIK:
                 f"inequalities must be (m, {self.n_q}) and (m,) with m <= {self.n_in}, "
                 f"got {C_q.shape} and {u_q.shape}"
             )
-        if not (np.all(np.isfinite(C_q)) and np.all(np.isfinite(u_q))):
+        if not (np.isfinite(C_q).all() and np.isfinite(u_q).all()):
             raise ValueError("inequality rows must be finite")
         m = C_q.shape[0]
         if m == self.n_in:

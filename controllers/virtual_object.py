@@ -201,8 +201,14 @@ class VirtualObject:
         g = self.params.gain
         q, q_dot, q_ddot = self.target(np.asarray(intercept, dtype=float), obj, coordination)
         own = q_ddot - g * g * (self.position - q) - 2.0 * g * (self.velocity - q_dot)
-        total = own + np.sum(interactions, axis=0) if len(interactions) else own
-        return total / (1.0 + float(np.sum(taus)))
+        if not len(interactions):
+            return own / (1.0 + math.fsum(taus))
+        # Σ U_i in order, as np.sum over the arms adds fewer than eight rows (the same bits
+        # without building the array); Σ τ_i exactly rounded (for two arms, one addition).
+        total = interactions[0]
+        for u in interactions[1:]:
+            total = total + u
+        return (own + total) / (1.0 + math.fsum(taus))
 
     def step(self, acceleration: np.ndarray, dt: float) -> None:
         """Semi-implicit Euler, as the arms' desired states."""

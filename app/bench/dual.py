@@ -11,8 +11,16 @@ Figures: the real-time factor (simulated over wall seconds of ``Simulation.step`
 the scene runs (without the IK's telemetry, which it does not show) and once with it as
 the assessment runs (the Γ of the source not in use and the exact clearance); the
 controller's and the physics' medians and their ratio (`app.bench.step_cost`), and the
-coordination's and the IK's shares. The machine is shared: the load average at the start
-is reported beside the figures, and only the ratios are comparable between runs.
+controller's parts: the coordination, the IK (its rows and QP, `DualArmTelemetry.solve_us`)
+and the rest of the scene's step (the object's pose, the marker stream, the hands' goals and
+measured motion, the palms' turns, the records, and with telemetry the IK's Γ of the other
+source and exact clearance: each step's time less the other two), and
+beside them each arm's joint controller (`app.sim.joint_control`, run by the simulation
+after the controller; issue 23's budget is 30 µs). The machine is shared: the load average
+at the start is reported beside the figures, and only the ratios are comparable between runs.
+
+Targets (issue 25): the controller within 6× its physics step, the whole step at least 3×
+real time with the numpy IK kernel and 4× with the compiled one.
 
 Run: ``compliant-ds bench dual --json benchmarks/results/dual_step.json``.
 """
@@ -28,9 +36,14 @@ import numpy as np
 
 from app.bench.step_cost import physics_step_us, ratio_figures, timed_control
 from app.dual.task import DualTask
+from app.sim.robot import Arm
+from controllers.box_ik_kernel import selected_kernel
 
-TARGET_REAL_TIME_FACTOR = 2.0
-"""The issue's target: the whole two-arm step at least twice real time on one core."""
+TARGET_REAL_TIME_FACTOR = {"numpy": 3.0, "compiled": 4.0}
+"""Issue 25's targets: the whole two-arm step at least 3× (numpy IK kernel) or 4× (compiled)
+real time on one core."""
+TARGET_CONTROLLER_OVER_PHYSICS = 6.0
+"""Issue 25's target: the controller step within six physics steps (one control period's)."""
 
 
 def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
@@ -50,6 +63,9 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
         return out
 
     task.coordinator.step = timed_coordination
+    joint_control_us: list[float] = []
+    for arm in sim.arms:
+        arm.apply_joint_control = _timed_joint_control(arm, joint_control_us)
     ik_us: list[float] = []
     task.walk_in()
     steps = round((task.motion.duration + 1.0) / sim.control_dt)
@@ -60,19 +76,37 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
             break
         ik_us.append(task.ik_telemetry.solve_us)
     wall = time.perf_counter() - start
+    controller = np.array(controller_us)
+    n = len(ik_us)  # the steps the IK ran in (not after the grasp)
+    coordinator = np.array(coordinator_us)
     return {
         "simulated_s": sim.time - start_time,
         "wall_s": wall,
-        "controller_us": np.array(controller_us),
-        "coordinator_us": np.array(coordinator_us),
+        "controller_us": controller,
+        "coordinator_us": coordinator,
         "ik_us": np.array(ik_us),
+        "rest_us": controller[:n] - coordinator[:n] - np.array(ik_us),
+        "joint_control_us": np.array(joint_control_us),
         "physics_us": physics_step_us(sim, repeats=1000),
         "grasped": task.grasped,
     }
 
 
+def _timed_joint_control(arm: Arm, times: list[float]):
+    """``arm.apply_joint_control`` timed (µs appended to ``times``)."""
+    apply = arm.apply_joint_control
+
+    def timed(dt: float) -> None:
+        start = time.perf_counter_ns()
+        apply(dt)
+        times.append((time.perf_counter_ns() - start) / 1e3)
+
+    return timed
+
+
 def run_dual_benchmark(walks: int = 3, speed: float = 1.25, seed: int = 0) -> dict[str, Any]:
-    """``walks`` box walk-ins at ``speed`` m/s as the scene runs and with the IK's telemetry."""
+    """``walks`` box walk-ins at ``speed`` m/s as the scene runs and with the IK's telemetry
+    (joint controller: µs per arm and control step)."""
     affinity = os.sched_getaffinity(0)
     os.sched_setaffinity(0, {min(affinity)})
     load = os.getloadavg()[0]
@@ -90,7 +124,8 @@ def run_dual_benchmark(walks: int = 3, speed: float = 1.25, seed: int = 0) -> di
         "seed": seed,
         "cpus": 1,
         "load_average_1min_at_start": load,
-        "target_real_time_factor": TARGET_REAL_TIME_FACTOR,
+        "target_real_time_factor": TARGET_REAL_TIME_FACTOR[selected_kernel()],
+        "target_controller_over_physics": TARGET_CONTROLLER_OVER_PHYSICS,
     }
     for telemetry, chosen in runs.items():
         suffix = "_with_telemetry" if telemetry else ""
@@ -106,9 +141,10 @@ def run_dual_benchmark(walks: int = 3, speed: float = 1.25, seed: int = 0) -> di
         figures[f"coordinator_us_median{suffix}"] = float(
             np.median(np.concatenate([r["coordinator_us"] for r in chosen]))
         )
-        figures[f"ik_us_median{suffix}"] = float(
-            np.median(np.concatenate([r["ik_us"] for r in chosen]))
-        )
+        for part in ("ik", "rest", "joint_control"):
+            figures[f"{part}_us_median{suffix}"] = float(
+                np.median(np.concatenate([r[f"{part}_us"] for r in chosen]))
+            )
     return figures
 
 
@@ -117,7 +153,7 @@ def format_table(figures: dict[str, Any]) -> str:
         f"{figures['command']}: {figures['walks']} box walk-ins at {figures['speed_m_s']} m/s, "
         f"one CPU, load {figures['load_average_1min_at_start']:.1f} at the start",
         f"{'':<22}{'RTF':>7}{'control µs':>12}{'physics µs':>12}{'ctrl/phys':>11}"
-        f"{'coord µs':>10}{'IK µs':>9}",
+        f"{'coord µs':>10}{'IK µs':>9}{'rest µs':>9}{'joint ctrl µs':>15}",
     ]
     for label, suffix in (("as the scene runs", ""), ("with telemetry", "_with_telemetry")):
         lines.append(
@@ -127,6 +163,11 @@ def format_table(figures: dict[str, Any]) -> str:
             f"{figures[f'controller_over_physics{suffix}']:>11.2f}"
             f"{figures[f'coordinator_us_median{suffix}']:>10.0f}"
             f"{figures[f'ik_us_median{suffix}']:>9.0f}"
+            f"{figures[f'rest_us_median{suffix}']:>9.0f}"
+            f"{figures[f'joint_control_us_median{suffix}']:>15.0f}"
         )
-    lines.append(f"target: real-time factor ≥ {figures['target_real_time_factor']:.0f}")
+    lines.append(
+        f"targets: real-time factor ≥ {figures['target_real_time_factor']:.0f}, "
+        f"controller ≤ {figures['target_controller_over_physics']:.0f}× physics"
+    )
     return "\n".join(lines)
