@@ -7,7 +7,9 @@ learned self-collision row and both hands' orientation) followed by the physics 
 The process is pinned to one CPU for the run (``os.sched_setaffinity``), as the target
 (≥ 2× real time on one core of this machine) asks.
 
-Figures: the real-time factor (simulated over wall seconds of ``Simulation.step``), once as
+Figures: the real-time factor (simulated over wall seconds of ``Simulation.step``; and the
+control period over the median step's wall time, which the shared machine's busy moments do
+not move), once as
 the scene runs (without the IK's telemetry, which it does not show) and once with it as
 the assessment runs (the Γ of the source not in use and the exact clearance); the
 controller's and the physics' medians and their ratio (`app.bench.step_cost`), and the
@@ -69,9 +71,12 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
     ik_us: list[float] = []
     task.walk_in()
     steps = round((task.motion.duration + 1.0) / sim.control_dt)
+    step_us: list[float] = []
     start_time, start = sim.time, time.perf_counter()
     for _ in range(steps):
+        begin = time.perf_counter_ns()
         sim.step()
+        step_us.append((time.perf_counter_ns() - begin) / 1e3)
         if task.grasped:
             break
         ik_us.append(task.ik_telemetry.solve_us)
@@ -87,6 +92,8 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
         "ik_us": np.array(ik_us),
         "rest_us": controller[:n] - coordinator[:n] - np.array(ik_us),
         "joint_control_us": np.array(joint_control_us),
+        "step_us": np.array(step_us),
+        "control_dt_s": sim.control_dt,
         "physics_us": physics_step_us(sim, repeats=1000),
         "grasped": task.grasped,
     }
@@ -134,6 +141,11 @@ def run_dual_benchmark(walks: int = 3, speed: float = 1.25, seed: int = 0) -> di
         controller = np.concatenate([r["controller_us"] for r in chosen])
         physics = np.concatenate([r["physics_us"] for r in chosen])
         figures[f"real_time_factor{suffix}"] = simulated / wall
+        # The same at the median step (controller, joint controllers, physics, the scene's
+        # after-step measurements): what a quiet core gives, where the whole run's wall time
+        # also holds every moment the shared machine took the core away.
+        step = np.median(np.concatenate([r["step_us"] for r in chosen]))
+        figures[f"real_time_factor_median_step{suffix}"] = chosen[0]["control_dt_s"] * 1e6 / step
         figures[f"simulated_s{suffix}"] = simulated
         figures[f"grasps{suffix}"] = sum(bool(r["grasped"]) for r in chosen)
         for key, value in ratio_figures(controller, physics).items():
@@ -152,12 +164,13 @@ def format_table(figures: dict[str, Any]) -> str:
     lines = [
         f"{figures['command']}: {figures['walks']} box walk-ins at {figures['speed_m_s']} m/s, "
         f"one CPU, load {figures['load_average_1min_at_start']:.1f} at the start",
-        f"{'':<22}{'RTF':>7}{'control µs':>12}{'physics µs':>12}{'ctrl/phys':>11}"
+        f"{'':<22}{'RTF':>7}{'median':>8}{'control µs':>12}{'physics µs':>12}{'ctrl/phys':>11}"
         f"{'coord µs':>10}{'IK µs':>9}{'rest µs':>9}{'joint ctrl µs':>15}",
     ]
     for label, suffix in (("as the scene runs", ""), ("with telemetry", "_with_telemetry")):
         lines.append(
             f"{label:<22}{figures[f'real_time_factor{suffix}']:>7.2f}"
+            f"{figures[f'real_time_factor_median_step{suffix}']:>8.2f}"
             f"{figures[f'controller_step_us_median{suffix}']:>12.0f}"
             f"{figures[f'physics_step_us_median{suffix}']:>12.0f}"
             f"{figures[f'controller_over_physics{suffix}']:>11.2f}"

@@ -66,9 +66,9 @@ class SCAFeatures:
         model = self.model
         self._base = [model.body(f"{arm.prefix}base").id for arm in arms]
         self._anchors = [
-            np.array([model.body(f"{arm.prefix}{name}").id for name in _ANCHOR_BODIES])
-            for arm in arms
+            [model.body(f"{arm.prefix}{name}").id for name in _ANCHOR_BODIES] for arm in arms
         ]
+        self._anchor_index = [np.array(bodies) for bodies in self._anchors]  # fancy index
         self._jacp = np.zeros((3, model.nv))
         self._anchor_jac = np.zeros((5, 3, N_JOINTS))  # base row stays zero
         self._anchor_buffer = np.empty((5, 3))
@@ -78,7 +78,7 @@ class SCAFeatures:
         next call overwrites."""
         data, arm, anchors = self.data, self.arms[k], self._anchor_buffer
         anchors[0] = data.xpos[self._base[k]]
-        anchors[1:4] = data.xpos[self._anchors[k]]
+        anchors[1:4] = data.xpos[self._anchor_index[k]]
         anchors[4] = data.site_xpos[arm.tool_site]
         return anchors
 
