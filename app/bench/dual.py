@@ -7,9 +7,10 @@ learned self-collision row and both hands' orientation) followed by the physics 
 The process is pinned to one CPU for the run (``os.sched_setaffinity``), as the target
 (≥ 2× real time on one core of this machine) asks.
 
-Figures: the real-time factor (simulated over wall seconds of ``Simulation.step``; and the
-control period over the median step's wall time, which the shared machine's busy moments do
-not move), once as
+Figures: the real-time factor (simulated over wall seconds of ``Simulation.step``; the
+control period over the median step's wall time; and simulated over the CPU seconds the
+run's thread was given: the latter two are what the shared machine's busy moments move
+least), once as
 the scene runs (without the IK's telemetry, which it does not show) and once with it as
 the assessment runs (the Γ of the source not in use and the exact clearance); the
 controller's and the physics' medians and their ratio (`app.bench.step_cost`), and the
@@ -72,7 +73,7 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
     task.walk_in()
     steps = round((task.motion.duration + 1.0) / sim.control_dt)
     step_us: list[float] = []
-    start_time, start = sim.time, time.perf_counter()
+    start_time, start, cpu_start = sim.time, time.perf_counter(), time.thread_time()
     for _ in range(steps):
         begin = time.perf_counter_ns()
         sim.step()
@@ -80,13 +81,14 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
         if task.grasped:
             break
         ik_us.append(task.ik_telemetry.solve_us)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.thread_time() - cpu_start
     controller = np.array(controller_us)
     n = len(ik_us)  # the steps the IK ran in (not after the grasp)
     coordinator = np.array(coordinator_us)
     return {
         "simulated_s": sim.time - start_time,
         "wall_s": wall,
+        "cpu_s": cpu,
         "controller_us": controller,
         "coordinator_us": coordinator,
         "ik_us": np.array(ik_us),
@@ -141,6 +143,8 @@ def run_dual_benchmark(walks: int = 3, speed: float = 1.25, seed: int = 0) -> di
         controller = np.concatenate([r["controller_us"] for r in chosen])
         physics = np.concatenate([r["physics_us"] for r in chosen])
         figures[f"real_time_factor{suffix}"] = simulated / wall
+        # Over the CPU time the run's thread was given: what an uncontended core gives.
+        figures[f"real_time_factor_cpu{suffix}"] = simulated / sum(r["cpu_s"] for r in chosen)
         # The same at the median step (controller, joint controllers, physics, the scene's
         # after-step measurements): what a quiet core gives, where the whole run's wall time
         # also holds every moment the shared machine took the core away.
@@ -164,13 +168,14 @@ def format_table(figures: dict[str, Any]) -> str:
     lines = [
         f"{figures['command']}: {figures['walks']} box walk-ins at {figures['speed_m_s']} m/s, "
         f"one CPU, load {figures['load_average_1min_at_start']:.1f} at the start",
-        f"{'':<22}{'RTF':>7}{'median':>8}{'control µs':>12}{'physics µs':>12}{'ctrl/phys':>11}"
-        f"{'coord µs':>10}{'IK µs':>9}{'rest µs':>9}{'joint ctrl µs':>15}",
+        f"{'':<22}{'RTF':>7}{'median':>8}{'CPU':>6}{'control µs':>12}{'physics µs':>12}"
+        f"{'ctrl/phys':>11}{'coord µs':>10}{'IK µs':>9}{'rest µs':>9}{'joint ctrl µs':>15}",
     ]
     for label, suffix in (("as the scene runs", ""), ("with telemetry", "_with_telemetry")):
         lines.append(
             f"{label:<22}{figures[f'real_time_factor{suffix}']:>7.2f}"
             f"{figures[f'real_time_factor_median_step{suffix}']:>8.2f}"
+            f"{figures[f'real_time_factor_cpu{suffix}']:>6.2f}"
             f"{figures[f'controller_step_us_median{suffix}']:>12.0f}"
             f"{figures[f'physics_step_us_median{suffix}']:>12.0f}"
             f"{figures[f'controller_over_physics{suffix}']:>11.2f}"
