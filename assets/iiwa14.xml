@@ -16,7 +16,6 @@
   </asset>
   <custom>
     <numeric name="joint_speed_limits" data="1.4835298642 1.4835298642 1.74532925199 1.308996939 2.26892802759 2.35619449019 2.35619449019"/>
-    <numeric name="joint_acceleration_limits" data="10 10 10 10 10 10 10"/>
     <numeric name="joint_position_limits" data="2.96705972839 2.09439510239 2.96705972839 2.09439510239 2.96705972839 2.09439510239 3.05432619099"/>
   </custom>
   <worldbody>

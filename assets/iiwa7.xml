@@ -16,7 +16,6 @@
   </asset>
   <custom>
     <numeric name="joint_speed_limits" data="1.71042266695 1.71042266695 1.74532925199 2.26892802759 2.44346095279 3.14159265359 3.14159265359"/>
-    <numeric name="joint_acceleration_limits" data="10 10 10 10 10 10 10"/>
     <numeric name="joint_position_limits" data="2.96705972839 2.09439510239 2.96705972839 2.09439510239 2.96705972839 2.09439510239 3.05432619099"/>
   </custom>
   <worldbody>

@@ -8,9 +8,9 @@ DS f is the fast approach of `controllers.approach_ds` aimed at x^c (speed cap
 2.4 ± 1.4 m/s, Table 5.2); after the tool has left the board at x^l it aims at x^t above
 the board. With ``limits_from_robot`` (the default) ρ and ω come from Proposition 2 with
 N ᵀẋ_max = min(approach speed, the joints' speed limits mapped along N) and N ᵀẍ_max = the
-joints' acceleration limits (`Arm.qdd_max`) mapped along N, both through the tool's
-Jacobian at the posture the approach starts from (`normal_bound`); ωρ = N ᵀẋ_max, so
-Eq. 5.3.3 holds for any approach the DS commands.
+joint-acceleration box KUKA's torque limits allow (`Arm.acceleration_box`) mapped along N,
+both through the tool's Jacobian at the posture the approach starts from (`normal_bound`);
+ωρ = N ᵀẋ_max, so Eq. 5.3.3 holds for any approach the DS commands.
 
 The plane the controller uses is the board's top face as perceived: offset by a random η
 (Proposition 5's uncertainty, `ContactParams.eta_bar`). Two protocols (`for_protocol`):
@@ -337,7 +337,7 @@ class ContactController:
         position_rows = self.arm.jacobian()[:3]
         normal = self.true_plane().normal
         speed_max = min(p.approach.speed, normal_bound(normal, position_rows, self.arm.qd_max))
-        accel_max = normal_bound(normal, position_rows, self.arm.qdd_max)
+        accel_max = normal_bound(normal, position_rows, self.arm.acceleration_box())
         rho, omega = rho_omega_from_limits(normal, speed_max * normal, accel_max * normal)
         return dataclasses.replace(p.modulation, rho=rho, omega=omega)
 

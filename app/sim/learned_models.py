@@ -102,8 +102,9 @@ def generate_demonstrations(
         raise ValueError(f"need at least one demonstration, got {n}")
     kinematics = ArmKinematics()
     limits = kinematics.arm.limits()
-    # The arm's own acceleration bound (one fact, app.sim.robot_models), unless one is given.
-    params = params or DemonstrationParams(qdd_max=tuple(kinematics.arm.qdd_max.tolist()))
+    # Alg-2-1's box: DemonstrationParams' fixed 10 rad/s² (docs/deviations.md: demonstrations
+    # in the torque-limit box give a DS the arm cannot follow from the thesis' ready posture).
+    params = params or DemonstrationParams()
     rng = np.random.default_rng(seed)
     targets = random_attractors(kinematics.position, limits, rng, n, in_catching_region)
     demos = [
@@ -139,7 +140,7 @@ def learn_catching_ds(
         "start_posture": CANDLE.tolist(),
         "demonstration_params": {
             **vars(DemonstrationParams()),
-            "qdd_max": ArmKinematics().arm.qdd_max.tolist(),
+            "qdd_max": [DemonstrationParams().qdd_max] * 7,
         },
         "generation_time_s": generation_time,
         "direction_error": direction_error(model.acceleration(x, xd), xdd),

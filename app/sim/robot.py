@@ -62,7 +62,6 @@ class Arm:
         self.q_min = np.array([j.range[0] for j in joints])
         self.q_max = np.array([j.range[1] for j in joints])
         self.qd_max = np.array(model.numeric(f"{prefix}joint_speed_limits").data)
-        self.qdd_max = np.array(model.numeric(f"{prefix}joint_acceleration_limits").data)
         # KUKA's published joint torque limits, the actuators' force ranges (robot_models).
         self.torque_limits = model.actuator_forcerange[self.actuator_ids, 1].copy()
         self.body_ids = np.array([model.body(f"{prefix}link{i + 1}").id for i in range(N_JOINTS)])

@@ -54,7 +54,6 @@ class ArmVariant:
     wrist_to_flange: float
     joint_limits_deg: tuple[float, ...]
     joint_speed_limits_deg_s: tuple[float, ...]
-    joint_acceleration_limits_rad_s2: tuple[float, ...]
     link_masses_kg: tuple[float, ...]
     joint_torque_limits_nm: tuple[float, ...]
 
@@ -67,11 +66,6 @@ class ArmVariant:
     def joint_speed_limits(self) -> np.ndarray:
         """Joint speed limits (rad/s), shape (7,)."""
         return np.deg2rad(np.asarray(self.joint_speed_limits_deg_s))
-
-    @property
-    def joint_acceleration_limits(self) -> np.ndarray:
-        """Joint acceleration limits (rad/s²), shape (7,)."""
-        return np.asarray(self.joint_acceleration_limits_rad_s2, dtype=float)
 
     @property
     def flange_height(self) -> float:
@@ -102,11 +96,9 @@ class ArmVariant:
 
 
 _LIMITS_DEG = (170.0, 120.0, 170.0, 120.0, 170.0, 120.0, 175.0)
-# (ours) KUKA publishes no joint acceleration limits for the iiwa and the thesis states none;
-# 10 rad/s² on every joint is the bound the demonstrations (Table 3.4) and the contact
-# controller (Proposition 2) were built with. One value for both arms.
-_ACCELERATION_LIMITS = (10.0,) * 7
-
+# KUKA publishes no joint acceleration limits for the iiwa and the thesis states none: the
+# controllers take the box the published torque limits allow at each posture
+# (`controllers.torque_limits`, `app.sim.robot.Arm.acceleration_box`).
 IIWA7 = ArmVariant(
     name="iiwa7",
     base_to_shoulder=0.340,
@@ -115,7 +107,6 @@ IIWA7 = ArmVariant(
     wrist_to_flange=0.126,
     joint_limits_deg=_LIMITS_DEG,
     joint_speed_limits_deg_s=(98.0, 98.0, 100.0, 130.0, 140.0, 180.0, 180.0),
-    joint_acceleration_limits_rad_s2=_ACCELERATION_LIMITS,
     link_masses_kg=(3.4, 3.4, 3.0, 2.7, 1.7, 1.8, 0.3),
     joint_torque_limits_nm=(176.0, 176.0, 110.0, 110.0, 110.0, 40.0, 40.0),
 )
@@ -128,7 +119,6 @@ IIWA14 = ArmVariant(
     wrist_to_flange=0.126,
     joint_limits_deg=_LIMITS_DEG,
     joint_speed_limits_deg_s=(85.0, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0),
-    joint_acceleration_limits_rad_s2=_ACCELERATION_LIMITS,
     link_masses_kg=(4.0, 4.0, 3.0, 2.7, 1.7, 1.8, 0.3),
     joint_torque_limits_nm=(320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0),
 )
@@ -221,7 +211,6 @@ def arm_mjcf(variant: ArmVariant) -> str:
   </asset>
   <custom>
     <numeric name="joint_speed_limits" data="{_fmt(variant.joint_speed_limits)}"/>
-    <numeric name="joint_acceleration_limits" data="{_fmt(variant.joint_acceleration_limits)}"/>
     <numeric name="joint_position_limits" data="{_fmt(limits)}"/>
   </custom>
   <worldbody>

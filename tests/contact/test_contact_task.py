@@ -147,7 +147,7 @@ def test_proposition_2_from_the_robots_limits_satisfies_eq_5_3_3(world, speed, r
         m = controller.modulation_params()
         rows, normal = arm.jacobian()[:3], controller.true_plane().normal
         v_max = min(speed, normal_bound(normal, rows, arm.qd_max))
-        a_max = normal_bound(normal, rows, arm.qdd_max)
+        a_max = normal_bound(normal, rows, arm.acceleration_box())
         assert m.rho == pytest.approx(3 * v_max**2 / a_max)  # (5.3.6)
         assert m.omega == pytest.approx(a_max / (3 * v_max))  # (5.3.7)
         assert entry_condition(-v_max * (1 - 1e-12), m.rho, m.omega)  # (5.3.3), N ᵀx₀ = ρ
