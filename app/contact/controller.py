@@ -10,7 +10,10 @@ the board. With ``limits_from_robot`` (the default) ρ and ω come from Proposit
 N ᵀẋ_max = min(approach speed, the joints' speed limits mapped along N) and N ᵀẍ_max = the
 joint-acceleration box KUKA's torque limits allow (`Arm.acceleration_box`) mapped along N,
 both through the tool's Jacobian at the posture the approach starts from (`normal_bound`);
-ωρ = N ᵀẋ_max, so Eq. 5.3.3 holds for any approach the DS commands.
+ωρ = N ᵀẋ_max, so Eq. 5.3.3 holds for any approach the DS commands. For a board known to
+±η̄ only (ours, from Propositions 2 and 5): the region grows by η̄, ρ = ρ₂ + η̄, so that the
+stopping distance ρ₂ lies before the nearest place the board may be, and ω is Proposition 5's
+(δ - N ᵀẋ₀)/(ρ - η̄) at N ᵀẋ₀ = -N ᵀẋ_max, about Proposition 2's ω₂ again.
 
 The plane the controller uses is the board's top face as perceived: offset by a random η
 (Proposition 5's uncertainty, `ContactParams.eta_bar`). Two protocols (`for_protocol`):
@@ -339,6 +342,9 @@ class ContactController:
         speed_max = min(p.approach.speed, normal_bound(normal, position_rows, self.arm.qd_max))
         accel_max = normal_bound(normal, position_rows, self.arm.acceleration_box())
         rho, omega = rho_omega_from_limits(normal, speed_max * normal, accel_max * normal)
+        if p.eta_bar > 0:  # a board known to ±η̄ (module doc)
+            rho = rho + p.eta_bar
+            omega = nu_omega_for_uncertainty(p.modulation.delta, -speed_max, rho, p.eta_bar)[1]
         return dataclasses.replace(p.modulation, rho=rho, omega=omega)
 
     def modulation_params(self) -> ModulationParams:
