@@ -388,6 +388,8 @@ def _assess(args: argparse.Namespace) -> int:
         print(f"compliant-ds assess {args.what}: error: {error}", file=sys.stderr)
         return 2
     print(assessment.format_table(result))
+    # Where the figures came from (catch and dual write their canonical command themselves).
+    result.setdefault("command", shlex.join(["compliant-ds", *args.argv]))
     _write_json(args.json, result)
     return 0
 
