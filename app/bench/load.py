@@ -20,9 +20,9 @@ Measured after a warm-up (connections and first scene build are not the steady s
 - the machine's 1-minute load average at the start and end (other work on the cores), and
   a timeline of (seconds, RSS, RTF) every 30 s, to read a soak's trend, and the RSS trend
   (``rss_slope_mb_per_min``, least squares over the timeline: the end value alone
-  includes whatever the last moment holds, e.g. a Compare replay's task);
+  includes whatever the last moment holds, e.g. a side-by-side replay's task);
 - refusals: commands the server refused and said so to their sender (``on_refusal``: a
-  Compare pressed while one runs, say), counted apart from
+  Soft vs hard pressed while one runs, say), counted apart from
 - errors: failures the server reported to its clients (``on_error``), physics-loop
   exceptions logged by the server, connections the server closed, frames a client could
   not decode, client processes that failed.

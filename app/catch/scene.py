@@ -1,16 +1,14 @@
-"""Scene ``catch``: the soft-catching task's parameters, its Throw and Compare buttons and
-its overlays.
+"""Scene ``catch``: the soft-catching task's parameters, its Throw button and its overlays.
 
 Drawn: the predicted path, the intercept point and the virtual target γξ°. Plots: γ, the
 hand-object distance and the relative speed. The status keeps caught / missed, the
-constraint that binds the softness step and the impact at first contact; Compare replays
-the last throw in both modes and shows the two rows side by side.
+constraint that binds the softness step and the impact at first contact. The last throw met
+by both modes is the scene's "Soft vs hard" view (`app.catch.soft_vs_hard`).
 """
 
 from __future__ import annotations
 
 import json
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -28,75 +26,6 @@ from app.core.side_by_side import figure
 
 def _set_object(task: CatchTask, name: str) -> None:
     task.set_object(name)
-
-
-COMPARED = (
-    ("caught", "success", "yes/no"),
-    ("why it was missed", "failure_cause", None),
-    ("softness γ at interception", "gamma_at_intercept", "{:.2f}"),
-    ("relative speed at first contact (m/s)", "relative_speed_at_first_contact", "{:.2f}"),
-    ("bounces", "bounces", None),
-    ("peak contact force (N)", "peak_force_N", "{:.0f}"),
-)
-"""The Compare table's rows: a label with unit and symbol, the row's key, its format."""
-
-
-COMPARING = "replaying the last throw in the other mode…"
-
-
-def compare_last_throw(task: CatchTask) -> None:
-    """Button: the last throw in both modes, side by side in the panel (the A/B a teacher
-    shows). The mode it ran in shows the live throw's own row (the one the status shows);
-    the other mode is the same throw replayed headless from the ready posture, in the replay
-    worker process (`REPLAYS`), waited for on a thread of its own; the live simulation goes
-    on. One comparison at a time: presses while one runs are refused (each replay costs a
-    headless throw of CPU, which a lecture hall's presses would pile up)."""
-    throw, row = task.last_throw, task.last_row
-    if throw is None or row is None:
-        raise ValueError("throw something first: Compare shows the last judged throw")
-    if task.comparison.get("status") == COMPARING:
-        raise ValueError("a comparison is still running: its rows appear when it is done")
-    seed, params, name, number = task.sim.seed, task.params, row["object"], task.throws
-    protocol_name = task.protocol.name
-    others = tuple(m for m in MODES if m != row["mode"])
-    task.comparison = {"status": COMPARING}
-    task.comparison_caption = (
-        f"Throw {number}: {name}, launched at t = {task.throw_time:.1f} s, seed {seed}. "
-        f"{row['mode']}: this throw as it ran live; {' and '.join(others)}: the same throw "
-        "replayed headless from the ready posture."
-    )
-
-    def run() -> None:
-        try:
-            rows = REPLAYS.replay_modes(throw, name, seed, params, protocol_name, others)
-        except Exception as error:  # shown in the panel; the live scene is not affected
-            task.comparison = {"status": f"the comparison failed: {error}"}
-            return
-        task.comparison = {"status": "", row["mode"]: row, **rows}
-
-    threading.Thread(target=run, name="compare", daemon=True).start()
-
-
-def _cell(value: object, form: str | None) -> str:
-    if value is None:
-        return "—"
-    if form == "yes/no":
-        return "yes" if value else "no"
-    return form.format(value) if form else str(value)
-
-
-def _comparison_text(task: CatchTask) -> str:
-    comparison = task.comparison
-    if not comparison:
-        return ""
-    if comparison.get("status"):
-        return comparison["status"]
-    header = "| | " + " | ".join(MODES) + " |\n|---|" + "---|" * len(MODES)
-    rows = [
-        f"| {label} | " + " | ".join(_cell(comparison[m][key], form) for m in MODES) + " |"
-        for label, key, form in COMPARED
-    ]
-    return "\n".join([f"*{task.comparison_caption}*", "", header, *rows])
 
 
 def caption(task: CatchTask) -> str:
@@ -142,7 +71,7 @@ TABLE = ParameterTable(
         Number("hold_time", "Hold before letting go (s)", "ours: after the intercept time",
                1.1, 3.0, 0.1, *params_field("hold_time")),
     ],
-    [Action("Throw", "throw"), Action("Compare", run=compare_last_throw)],
+    [Action("Throw", "throw")],
 )  # fmt: skip
 
 
@@ -192,13 +121,13 @@ def _throw_label(task: CatchTask, row: dict | None) -> str:
 
 
 def verdict_text(task: CatchTask) -> str:
-    """The last judged throw in one line, from its row (`CatchTask.last_row`, the row
-    Compare and the assessment show)."""
+    """The last judged throw in one line, from its row (`CatchTask.last_row`, the row the
+    assessment makes of a throw)."""
     row = task.last_row
     if row is None:
         return ""
     verdict = "caught" if row["success"] else f"missed: {row['failure_cause']}"
-    figures = [f"softness γ at interception {_cell(row['gamma_at_intercept'], '{:.2f}')}"]
+    figures = [f"softness γ at interception {figure(row['gamma_at_intercept'])}"]
     if row["relative_speed_at_first_contact"] is not None:
         figures += [
             f"relative speed at first contact {row['relative_speed_at_first_contact']:.2f} m/s",
@@ -288,9 +217,9 @@ def _guide() -> str:
         "**What you see.** The arm meets the thrown object on its predicted path and moves "
         "with it while the fingers close: the softness γ (Table 3.1) is raised as far as the "
         "joints allow, so the hand arrives slower than the object and takes it gently.",
-        "**Try first:** press *Throw*, then *Compare* — the same throw met by a soft and a "
-        "hard arm (hard: the hand waits at the intercept point, §3.5). The thesis' Table 3.5 "
-        "compares the two modes over 20 throws per object.",
+        "**Try first:** press *Throw*, then *Soft vs hard* (below) — the same throw met by a "
+        "soft and a hard arm side by side (hard: the hand waits at the intercept point, "
+        "§3.5). The thesis' Table 3.5 compares the two modes over 20 throws per object.",
         caught_rates(),
     ])  # fmt: skip
 
@@ -300,7 +229,6 @@ CATCH = Scene(
     TABLE,
     (
         Status(_status),
-        Status(_comparison_text),
         Polyline("/catch/predicted_path", (90, 90, 220), _predicted_path),
         Sphere("/catch/intercept", 0.025, (30, 200, 90), _intercept, opacity=0.6),
         Sphere("/catch/virtual_target", 0.018, (250, 160, 30), _virtual_target),

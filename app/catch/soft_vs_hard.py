@@ -1,9 +1,9 @@
 """The catch scene's "Soft vs hard": the same throw met by a soft and a hard arm, side by side.
 
-Both runs are `app.catch.trial`'s headless replay of the throw (the function behind the
-panel's Compare; its task and judgement are the assessment's, `assess catch`), run in the
-replay worker process (`REPLAYS`) with their poses recorded (`PoseRecorder`), so the
-figures under each arm are the row `replay` returns for that throw in that mode. The hard
+Both runs are `app.catch.trial`'s headless replay of the throw from the ready posture (its
+task and judgement are the assessment's, `assess catch`), under the live scene's protocol,
+run in the replay worker process (`REPLAYS`) with their poses recorded (`PoseRecorder`), so
+the figures under each arm are the row `replay` returns for that throw in that mode. The hard
 arm stands LANE_SPACING beyond the soft one's thrower; a camera from the side sees both.
 """
 
@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from app.catch.controller import CatchingParams
+from app.catch.protocol import DEFAULT_PROTOCOL
 from app.catch.task import CatchTask
 from app.catch.trial import MODES, REPLAYS, settle, settled_task, thrown_row
 from app.core.side_by_side import (
@@ -56,10 +57,11 @@ def lane_figures(row: dict[str, Any]) -> tuple[tuple[str, str], ...]:
 
 
 def recorded_replay(
-    throw: Throw, object_name: str, mode: str, seed: int, params: CatchingParams | None
-) -> tuple[dict[str, Any], PoseFrames]:
+    throw: Throw, object_name: str, mode: str, seed: int, params: CatchingParams | None,
+    protocol_name: str = DEFAULT_PROTOCOL,
+) -> tuple[dict[str, Any], PoseFrames]:  # fmt: skip
     """`app.catch.trial.replay` of the throw in ``mode`` with its poses kept (worker side)."""
-    task = settled_task(object_name, mode, seed, params)
+    task = settled_task(object_name, mode, seed, params, protocol_name)
     recorder = PoseRecorder(task.sim)
     row = thrown_row(task, throw, seed).as_json()
     end = task.sim.time + AFTERMATH
@@ -69,10 +71,12 @@ def recorded_replay(
 
 
 def soft_vs_hard(
-    throw: Throw, object_name: str, seed: int, params: CatchingParams | None, base: np.ndarray
-) -> SideBySide:
-    """Both modes' replays of ``throw``, as lanes (runs in the replay worker)."""
-    calls = [(throw, object_name, mode, seed, params) for mode in MODES]
+    throw: Throw, object_name: str, seed: int, params: CatchingParams | None, base: np.ndarray,
+    protocol_name: str = DEFAULT_PROTOCOL, which: str = "",
+) -> SideBySide:  # fmt: skip
+    """Both modes' replays of ``throw``, as lanes (runs in the replay worker); ``which`` says
+    which throw it is in the caption ("throw 3, launched at t = 12.4 s", say)."""
+    calls = [(throw, object_name, mode, seed, params, protocol_name) for mode in MODES]
     runs = REPLAYS.map(recorded_replay, calls)
     lanes = tuple(
         Lane(mode, verdict(row), lane_figures(row), row, frames)
@@ -84,7 +88,11 @@ def soft_vs_hard(
     middle = base + np.array([0.9, 0.0, 0.3]) + 0.5 * np.asarray(offset)
     return SideBySide(
         scene="catch",
-        caption=f"{object_name} thrown at {speed:.1f} m/s from {distance:.1f} m (seed {seed})",
+        caption=(
+            f"{which + ': ' if which else ''}{object_name} thrown at {speed:.1f} m/s from "
+            f"{distance:.1f} m (seed {seed}, {protocol_name} protocol), met by each mode from "
+            "the ready posture"
+        ),
         lanes=lanes,
         offset=offset,
         camera=CameraPreset(tuple(middle + CAMERA_OFFSET), tuple(middle)),
@@ -94,12 +102,18 @@ def soft_vs_hard(
 
 
 def _prepare(task: CatchTask, _press: int) -> Callable[[], SideBySide]:
-    """The live scene's last throw, object, seed and parameters (physics thread)."""
+    """The live scene's last throw, its object, the seed, parameters and protocol (physics
+    thread)."""
     throw = task.last_throw
     if throw is None:
         raise ValueError("throw something first: Soft vs hard replays the last throw")
-    name, seed, params, base = task.object_name, task.sim.seed, task.params, task.base.copy()
-    return lambda: soft_vs_hard(throw, name, seed, params, base)
+    name = task.object_name if task.last_row is None else task.last_row["object"]
+    seed, params, base = task.sim.seed, task.params, task.base.copy()
+    protocol_name = task.protocol.name
+    which = "" if task.last_row is None else f"throw {task.throws}"
+    if which and task.throw_time is not None:
+        which += f", launched at t = {task.throw_time:.1f} s"
+    return lambda: soft_vs_hard(throw, name, seed, params, base, protocol_name, which)
 
 
 def first_throw(task: CatchTask) -> None:

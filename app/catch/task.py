@@ -79,17 +79,13 @@ class CatchTask(Task):
         self.missed = 0
         self.throws = 0
         self.last_row: dict[str, Any] | None = None
-        """The last judged throw's row (`throw_row`): the status, Compare and `run_throw`
-        all show it."""
+        """The last judged throw's row (`throw_row`): the status and `run_throw` both show
+        it."""
         self.softness_steps = self.violated_steps = 0
         """The last throw's softness steps, and those in which no γ̈ kept every joint row
         (Alg-1-6/7) and the least violation was taken."""
         self.message = ""
         self.last_throw: Throw | None = None
-        self.comparison: dict[str, Any] = {}
-        """The panel's Compare: both modes' rows of the last throw, or a status."""
-        self.comparison_caption = ""
-        """Which throw the comparison shows, and how each row was obtained."""
         self.history: deque[tuple[float, float, float, float]] = self.telemetry_history()
 
     def on_reset(self) -> None:

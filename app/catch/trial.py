@@ -1,8 +1,9 @@
 """One catch trial, headless: the catch task with a trial's parameters and object, settled
 at the ready posture, then one throw run until judged.
 
-The assessment (`app.catch.assessment`), the catch benchmark and the panel's Compare
-button (`replay`: the same throw again in the other mode) share these, and the row (`CatchRow`).
+The assessment (`app.catch.assessment`), the catch benchmark and the scene's "Soft vs hard"
+view (`app.catch.soft_vs_hard`: the same throw again in each mode, `replay`) share these, and
+the row (`CatchRow`).
 """
 
 from __future__ import annotations
@@ -124,8 +125,8 @@ def replay(
     params: CatchingParams | None = None,
     protocol_name: str = DEFAULT_PROTOCOL,
 ) -> dict[str, Any]:
-    """The same throw again, headless, in ``mode`` (the other mode of the panel's last
-    throw, say): the row, as in the assessment. ``params`` default to the protocol's."""
+    """The same throw again, headless, in ``mode`` (the live scene's last throw, say): the
+    row, as in the assessment. ``params`` default to the protocol's."""
     task = settled_task(object_name, mode, seed, params, protocol_name)
     return thrown_row(task, throw, seed).as_json()
 
@@ -137,24 +138,5 @@ def thrown_row(task: CatchTask, throw: Throw, seed: int) -> CatchRow:
     return CatchRow(seed=seed, **row, tracking=tracking.figures())
 
 
-class ReplayProcess(WorkerProcess):
-    """The panel's Compare replays in a worker process of their own
-    (`app.experiments.worker_process`)."""
-
-    def replay_modes(
-        self,
-        throw: Throw,
-        object_name: str,
-        seed: int,
-        params: CatchingParams | None,
-        protocol_name: str = DEFAULT_PROTOCOL,
-        modes: tuple[str, ...] = MODES,
-    ) -> dict[str, dict[str, Any]]:
-        """`replay` in each of ``modes``, in the worker (waits for the rows)."""
-        calls = [(throw, object_name, mode, seed, params, protocol_name) for mode in modes]
-        rows = self.map(replay, calls)
-        return dict(zip(modes, rows, strict=True))
-
-
-REPLAYS = ReplayProcess()
-"""The catch scene's replay worker (Compare and Soft vs hard)."""
+REPLAYS = WorkerProcess()
+"""The catch scene's replay worker (Soft vs hard)."""

@@ -126,22 +126,17 @@ Parameter = Number | Choice | Flag
 
 @dataclasses.dataclass(frozen=True)
 class Action:
-    """A button: calls the task's script action ``action`` with no arguments, or ``run``
-    (for what a script cannot do, such as the catch panel's Compare)."""
+    """A button: calls the task's script action ``action`` with no arguments."""
 
     label: str
-    action: str = ""
-    run: Callable[[Any], None] | None = None
+    action: str
 
     def __post_init__(self) -> None:
-        if bool(self.action) == (self.run is not None):
-            raise ValueError(f"button {self.label!r} needs an action name or a run, not both")
+        if not self.action:
+            raise ValueError(f"button {self.label!r} needs an action name")
 
     def __call__(self, task: Any) -> None:
-        if self.run is not None:
-            self.run(task)
-        else:
-            task.script_actions()[self.action]()
+        task.script_actions()[self.action]()
 
 
 class ParameterTable:

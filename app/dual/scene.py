@@ -182,8 +182,10 @@ DUAL = Scene(
           for i in range(2)),
         *(Sphere(f"/dual/own_target{i}", 0.02, (200, 60, 200), _own_target(i), opacity=0.7)
           for i in range(2)),
-        # τ₁ wider: it shows around τ₂ where the two are equal (ours).
-        Plot("coordination", (Series("τ₁", "#1f77b4", 1, width=4.0), Series("τ₂", "#ff7f0e", 2),
+        # Drawn in this order, each narrower than the one before (ours): where they are
+        # equal (at rest τ₁ = τ₂ ≈ 0 and γ = 0) each shows as a band around the next.
+        Plot("coordination", (Series("τ₁", "#1f77b4", 1, width=6.0),
+                              Series("τ₂", "#ff7f0e", 2, width=4.0),
                               Series("γ", "#2ca02c", 3)), _history, min_span=0.2,
              y_range=(0.0, 1.0)),
         Plot("gaps", (Series("hand 1 to its point (m)", "#1f77b4", 4),

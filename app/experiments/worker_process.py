@@ -1,5 +1,5 @@
-"""One worker process of the server's own, for headless runs a button starts (the catch
-panel's Compare, the side-by-side views): spawned at the first call, kept for the next. Two
+"""One worker process of the server's own, for headless runs a button starts (the
+side-by-side views): spawned at the first call, kept for the next. Two
 headless trials of CPU each, which on the server's own interpreter took the GIL from the
 viser loop and the physics thread (issue 16's 32-client run). A worker that dies is
 replaced at the next call."""
@@ -40,7 +40,7 @@ class WorkerProcess:
             with self._lock:
                 if self._pool is pool:
                     self._pool = None
-            raise RuntimeError("the replay process died; press Compare again") from None
+            raise RuntimeError("the replay process died; press the button again") from None
 
     def worker_pid(self) -> int:
         """The worker's process id (starting it if none runs)."""

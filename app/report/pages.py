@@ -426,7 +426,8 @@ PAGES: tuple[Page, ...] = (
         "lecture-hall",
         "A lecture hall",
         "Websocket clients speaking viser's protocol on the catch scene (`bench load`): a few "
-        "drive (drag, move sliders, press the scene's buttons, Compare included), the others "
+        "drive (drag, move sliders, press the scene's buttons: at the recorded commits Compare "
+        "too, the last throw replayed in both modes, now the Soft vs hard view's), the others "
         "watch; the clients run in a second process.",
         (
             Section(
@@ -435,7 +436,7 @@ PAGES: tuple[Page, ...] = (
                 side_by_side,
                 "`load_replays_in_server` ran with Compare's replays in the server's own "
                 "interpreter (at its recorded commit); the others with the replays in their "
-                "worker process (`app.catch.trial.ReplayProcess`).",
+                "worker process (`app.catch.trial.REPLAYS`).",
             ),
         ),
     ),

@@ -1,9 +1,9 @@
 """Memory hygiene for a long-running server.
 
 A task holds MuJoCo's native memory (~21 MB for the catch scene) that Python's cyclic
-collector does not weigh; tasks that end up in reference cycles (the catch scene's Compare
-replays, the previous scene after a scene change) would wait for a full collection, which
-Python runs rarely, and a long session's resident memory would climb to gigabytes. The
+collector does not weigh; tasks that end up in reference cycles (the previous scene after
+a scene change) would wait for a full collection, which Python runs rarely, and a long
+session's resident memory would climb to gigabytes. The
 server therefore freezes the long-lived objects once a scene is shown (`freeze_long_lived`:
 modules, models, the scene's handles) and collects cyclic garbage every `GC_PERIOD`
 (`PeriodicCollector`); a full collection then visits only the young objects (µs, instead of

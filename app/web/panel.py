@@ -77,7 +77,8 @@ class ScenePanel:
         self._plot_axes_sent: dict[str, tuple[float, tuple[float, float]]] = {}
         """The (window, y range) each plot's last scales message carried (event loop)."""
         self.removed = False
-        """Set when the panel is removed: frames read before no longer touch its handles."""
+        """Set when the panel is retired (`retire`): frames read before no longer touch its
+        handles."""
         self.gizmos: dict[str, tuple[Gizmo, Any]] = {}
         self._dragging: set[str] = set()
         self._markers: list[tuple[Sphere, Any]] = []
@@ -350,10 +351,13 @@ class ScenePanel:
 
         return show
 
-    def remove(self) -> None:
-        """Remove the panel's widgets (on the event loop); frames read before do nothing."""
+    def retire(self) -> viser.GuiFolderHandle:
+        """Stop updating the panel and hide its folder (on the event loop; frames read before
+        do nothing); the folder is returned, to be removed once the browsers have applied
+        its last updates (`app.web.scene_view.SceneView.show`)."""
         self.removed = True
-        self.folder.remove()
+        self.folder.visible = False
+        return self.folder
 
 
 def _plot_scales(window: float, y_range: tuple[float, float]) -> dict[str, Scale]:

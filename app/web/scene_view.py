@@ -45,14 +45,26 @@ class SceneView:
         self._spring_line: viser.LineSegmentsHandle | None = None
         self.panel_order: float | None = None
         """Where the scene's folder goes among the page's top-level folders (viser's order)."""
+        self._retired: list[viser.GuiFolderHandle] = []
+        """The previous scene's folders, hidden and no longer updated, removed at the next
+        switch. Why not at once: viser's client (1.1.1, MessageHandler.tsx) applies a
+        batch's GUI updates after the whole batch but its removals as they come, so an
+        update still queued when its component's removal arrives finds the component gone
+        ("Tried to update non-existent component": 34 console errors in three switches in
+        headless Chromium before). A batch is what came since the browser's last drawn
+        frame; one scene later every browser has drawn many."""
 
     def show(self, scene: Scene, task: Task) -> None:
-        """(Re)build the 3-D scene and the scene's panel (on the loop, in one message)."""
+        """(Re)build the 3-D scene and the scene's panel (on the loop, in one message); the
+        previous panel is retired (`_retired`)."""
         self.server.scene.reset()
+        for folder in self._retired:
+            folder.remove()
+        self._retired = []
         if self.panel is not None:
-            self.panel.remove()
+            self._retired.append(self.panel.retire())
         if self.side_by_side is not None:
-            self.side_by_side.remove()
+            self._retired.append(self.side_by_side.retire())
             self.side_by_side = None
         self.mj_scene = ViserMujocoScene(self.server, task.sim.model, num_envs=1)
         self.mj_scene.camera_tracking_enabled = False
@@ -114,7 +126,7 @@ class SceneView:
         show_panel = panel.read(task)
 
         def show() -> None:
-            if panel.removed:  # read before a scene switch: these nodes are gone
+            if panel.removed:  # read before a scene switch: its nodes are gone, its panel retired
                 return
             mj_scene.update_from_arrays(xpos, xmat, *mocap)
             if spring is not None:

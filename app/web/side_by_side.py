@@ -213,9 +213,11 @@ class SideBySideView:
             )
         self.frames_shown += 1
 
-    def remove(self) -> None:
-        """Stop playing and take the view's controls away (on the loop; its scene nodes go
-        with the scene's reset, which comes first)."""
+    def retire(self) -> viser.GuiFolderHandle:
+        """Stop playing and hide the view's controls (on the loop; its scene nodes go with
+        the scene's reset, which comes first); the folder is returned, to be removed later
+        (as `app.web.panel.ScenePanel.retire`)."""
         self._removed = True
         self._player.cancel()
-        self.folder.remove()
+        self.folder.visible = False
+        return self.folder

@@ -6,7 +6,6 @@ import json
 import multiprocessing
 import os
 import signal
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -14,10 +13,10 @@ import pytest
 from app.catch.assessment import run_trial
 from app.catch.impact import FAILURE_CAUSES
 from app.catch.objects import OBJECTS
-from app.catch.scene import compare_last_throw
 from app.catch.task import CatchTask
-from app.catch.trial import MODES, REPLAYS, ReplayProcess, catch_task, replay, settle
+from app.catch.trial import MODES, catch_task, replay, settle
 from app.cli import main
+from app.experiments.worker_process import WorkerProcess
 from app.web.server import DemoServer
 from controllers.trajectory_prediction import ballistic_throw
 from tests.helpers import wait_for
@@ -89,21 +88,12 @@ def test_catch_scene_through_the_server() -> None:
         assert wait_for(lambda: scene.outcome is not None, timeout=30.0)
         assert scene.caught + scene.missed == 1
         assert scene.catcher.params.softness.gamma0 == pytest.approx(0.2)
-        client.click(server.panel.buttons["Compare"])
-        assert wait_for(lambda: set(scene.comparison) >= {"soft", "hard"}, timeout=60.0)
-        rows = scene.comparison
-        assert rows["soft"]["mode"] == "soft" and rows["hard"]["mode"] == "hard"
-        np.testing.assert_allclose(
-            rows["soft"]["throw_velocity"], rows["hard"]["throw_velocity"]
-        )  # the same throw in both modes
-        assert wait_for(lambda: "| caught |" in server.panel._status[1][1].content)
         client.set_gui_value(widgets["object"], "toy")
         assert wait_for(lambda: scene.object_name == "toy")
         assert scene.sim.is_finite()
     finally:
         client.close()
         server.stop()
-    assert not multiprocessing.active_children()  # the replay worker stopped with the server
 
 
 def test_assess_catch_writes_the_summary(tmp_path, capsys) -> None:
@@ -144,40 +134,20 @@ def test_bench_catch_reports_the_step_costs(tmp_path) -> None:
     assert figures["command"].startswith("compliant-ds bench catch --throws 1 --json")
 
 
-@pytest.fixture
-def replays() -> Iterator[ReplayProcess]:
-    """The panel's replay worker, stopped after the test (as the server stops it)."""
-    yield REPLAYS
-    REPLAYS.close()
-
-
-def test_compare_refuses_a_second_press_while_one_runs(replays) -> None:
-    task = catch_task(seed=0)
-    settle(task)
-    task.run_throw(task.random_throw())
-    compare_last_throw(task)
-    with pytest.raises(ValueError, match="still running"):
-        compare_last_throw(task)
-    assert wait_for(lambda: not task.comparison.get("status"), timeout=120.0)
-    assert {row["mode"] for key, row in task.comparison.items() if key != "status"} == {
-        "soft",
-        "hard",
-    }
-
-
-def test_compare_replays_in_its_own_process_give_the_rows_of_a_replay_here() -> None:
+def test_replays_in_a_worker_process_give_the_rows_of_a_replay_here() -> None:
     task = catch_task(seed=3, object_name="toy")
     settle(task)
     task.run_throw(task.random_throw())
     throw, params = task.last_throw, task.params
-    worker = ReplayProcess()
+    calls = [(throw, "toy", mode, 3, params) for mode in MODES]
+    worker = WorkerProcess()
     assert worker.worker_pid() != os.getpid()
-    rows = worker.replay_modes(throw, "toy", 3, params)
-    assert rows == {mode: replay(throw, "toy", mode, 3, params) for mode in MODES}
+    rows = worker.map(replay, calls)
+    assert rows == [replay(*call) for call in calls]
     os.kill(worker.worker_pid(), signal.SIGKILL)  # a worker that dies ...
     with pytest.raises(RuntimeError, match="replay process died"):
-        worker.replay_modes(throw, "toy", 3, params)
-    assert worker.replay_modes(throw, "toy", 3, params) == rows  # ... is replaced
+        worker.map(replay, calls)
+    assert worker.map(replay, calls) == rows  # ... is replaced
     pid = worker.worker_pid()
     worker.close()
     assert not any(child.pid == pid for child in multiprocessing.active_children())

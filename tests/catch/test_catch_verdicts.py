@@ -1,21 +1,14 @@
 """Every throw of the catch scene ends with a verdict in words, from the throw's own row —
-the row Compare shows for the mode the throw ran in — and the scene is ready for the next
-throw without Reset."""
+the row the assessment makes of it — and the scene is ready for the next throw without
+Reset."""
 
 from __future__ import annotations
 
 import json
 
 from app.catch.controller import Phase
-from app.catch.scene import (
-    CATCH,
-    _comparison_text,
-    _status,
-    binding_words,
-    caught_rates,
-    compare_last_throw,
-)
-from app.catch.trial import REPLAYS, catch_task, settle
+from app.catch.scene import CATCH, _status, binding_words, caught_rates
+from app.catch.trial import catch_task, settle
 from app.runtime import commands as cmd
 from app.runtime.pacing import SPEED_MAX
 from tests.helpers import connected, serving, wait_for
@@ -54,27 +47,21 @@ def test_a_throw_pressed_while_busy_says_what_the_arm_is_doing() -> None:
         task.sim.step()  # the waiting throw starts once the arm is ready
 
 
-def test_compare_shows_the_live_throw_as_its_mode_row(tmp_path) -> None:
-    """The status and Compare's row for the mode the throw ran in are one row: the soft row
-    cannot disagree with the live status of the same throw."""
+def test_the_status_shows_the_live_throw_s_own_row() -> None:
+    """The status's verdict and figures are the throw's row (`CatchTask.last_row`), in
+    words: no code identifiers."""
     task = catch_task(seed=0)
     settle(task)
     row = task.run_throw(task.random_throw())
-    try:
-        compare_last_throw(task)
-        assert wait_for(lambda: not task.comparison.get("status"), timeout=120.0)
-    finally:
-        REPLAYS.close()
-    assert task.comparison["soft"] is row
-    assert task.comparison["hard"]["mode"] == "hard"
-    assert task.comparison["hard"]["throw_velocity"] == row["throw_velocity"]
-    text = _comparison_text(task)
-    assert "Throw 1: ball" in text and "soft: this throw as it ran live" in text
-    assert "| relative speed at first contact (m/s) |" in text
-    assert "gamma_at_intercept" not in text and "False" not in text
+    assert task.last_row is row
+    status = _status(task)
+    verdict = "caught" if row["success"] else f"missed: {row['failure_cause']}"
+    assert f"throw 1 (ball, soft): {verdict}" in status
+    assert f"softness γ at interception {row['gamma_at_intercept']:.2f}" in status
+    assert "gamma_at_intercept" not in status and "False" not in status
     if row["bounces"] is not None and row["relative_speed_at_first_contact"] is not None:
-        assert f"{row['bounces']} bounce(s)" in _status(task)
-        assert f"peak contact force {row['peak_force_N']:.0f} N" in _status(task)
+        assert f"{row['bounces']} bounce(s)" in status
+        assert f"peak contact force {row['peak_force_N']:.0f} N" in status
 
 
 def test_binding_in_words() -> None:

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import multiprocessing
+
 import pytest
 
 from app.catch.assessment import run_trial
+from app.catch.protocol import PROTOCOLS
 from app.catch.soft_vs_hard import SOFT_VS_HARD, lane_figures, verdict
 from app.catch.task import CatchTask
 from app.catch.trial import MODES, REPLAYS, replay
@@ -12,15 +15,18 @@ from app.core.side_by_side import SideBySide
 from tests.helpers import connected, serving, wait_for
 
 
-def test_the_lanes_of_a_seed_are_the_trials_assess_catch_runs_for_it() -> None:
-    """`record --compare`'s comparison of seed 2: both lanes' rows are `assess catch`'s."""
+@pytest.mark.parametrize("protocol", list(PROTOCOLS))
+def test_the_lanes_of_a_seed_are_the_trials_assess_catch_runs_for_it(protocol: str) -> None:
+    """`record --compare`'s comparison of seed 2: both lanes' rows are `assess catch`'s,
+    under the scene's protocol."""
     try:
-        shown = SOFT_VS_HARD.run_now(CatchTask(seed=2))
+        shown = SOFT_VS_HARD.run_now(CatchTask(seed=2, protocol_name=protocol))
     finally:
         REPLAYS.close()
     assert [lane.label for lane in shown.lanes] == list(MODES)
+    assert f"{protocol} protocol" in shown.caption
     for lane in shown.lanes:
-        assert lane.row == run_trial(2, "ball", lane.label).as_json()
+        assert lane.row == run_trial(2, "ball", lane.label, protocol_name=protocol).as_json()
         assert lane.verdict == verdict(lane.row) and lane.figures == lane_figures(lane.row)
         assert lane.frames.duration > 0.5  # the flight, the impact and what followed
 
@@ -61,3 +67,4 @@ def test_the_browser_shows_two_arms_and_two_verdicts_with_the_figures_of_a_repla
         assert client.of_type("SetCameraLookAtMessage")  # the camera was moved to the lanes
         client.click(view.back)
         assert task.sim.is_finite()
+    assert not multiprocessing.active_children()  # the replay worker stopped with the server

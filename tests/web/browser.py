@@ -40,6 +40,17 @@ FIRST_FRAME_TIMEOUT = 90.0
 CLICK_TIMEOUT = 90.0
 """s a click may wait for its element to be ready (ours: a loaded 2-core machine)."""
 
+TABLES_THAT_DO_NOT_FIT = """() => [...document.querySelectorAll("table")].map((table) => {
+    const cells = [...table.querySelectorAll("th, td")];
+    return {
+        overflow: Math.max(table.getBoundingClientRect().width, table.scrollWidth)
+            - table.parentElement.clientWidth,
+        clipped: cells.filter((c) => c.scrollWidth > c.clientWidth + 1).map((c) => c.innerText),
+        text: table.innerText.slice(0, 60),
+    };
+}).filter((t) => t.overflow > 1 || t.clipped.length > 0)"""
+"""`BrowserPage.tables_that_do_not_fit` (1 px of rounding allowed)."""
+
 requires_chromium = [
     pytest.mark.browser,
     pytest.mark.skipif(
@@ -171,6 +182,11 @@ class BrowserPage:
                 [*hex_rgb(color), tolerance],
             )
         )
+
+    def tables_that_do_not_fit(self) -> list[dict]:
+        """The page's tables wider than the panel box that holds them, or with a clipped
+        cell (a column cut: "har", "bounc"): their overflow (px), clipped cells and text."""
+        return self.page.evaluate(TABLES_THAT_DO_NOT_FIT)
 
     def errors_since(self, mark: int) -> list[str]:
         """Console errors after the first ``mark`` (``mark = len(page.console_errors)``)."""

@@ -7,10 +7,14 @@ import pytest
 
 from app.runtime.state import State
 from tests.helpers import notifications
-from tests.web.browser import BrowserPage, requires_chromium
+from tests.web.browser import CLICK_TIMEOUT, BrowserPage, requires_chromium
 from tests.web.viser_client import ViserTestClient
 
 pytestmark = requires_chromium
+
+RUN_TIMEOUT = 240.0
+"""s to wait for a contact run to be filed (ours: up to 28 s simulated, slower than real
+time on a loaded 2-core machine)."""
 
 
 def test_browser_drives_the_simulation(demo_page: BrowserPage) -> None:
@@ -58,10 +62,6 @@ def test_browser_drives_the_simulation(demo_page: BrowserPage) -> None:
     )
 
 
-@pytest.mark.skip(
-    reason="unverified: passed alone here but failed in the clean-clone CI run after the "
-    "other browser tests; issue 26 stays open for it"
-)
 def test_a_setting_another_decides_is_disabled_and_refused_by_name(
     demo_page: BrowserPage,
 ) -> None:
@@ -78,7 +78,9 @@ def test_a_setting_another_decides_is_disabled_and_refused_by_name(
     # The τ in force is the automatic one (τ(0) = ε with no object coming), not the held 1.
     in_force = float(demo.task.coordinator.telemetry.taus[0])
     assert float(shown.input_value()) == pytest.approx(in_force, abs=0.05)  # the box's step
-    # A value sent anyway, to either, is refused naming the setting that decides it.
+    # A value sent anyway, to either, is refused naming the setting that decides it, and
+    # the held τ stays as it was.
+    held = demo.task.params.coordination.tau_held
     client = ViserTestClient(demo.port)
     try:
         for handle in (slider, box):
@@ -88,31 +90,23 @@ def test_a_setting_another_decides_is_disabled_and_refused_by_name(
             assert any(
                 "decided by τ allocation = auto" in m for m in notifications(client)[before:]
             )
-        assert demo.task.params.coordination.tau_held[0] == pytest.approx(in_force)
+        assert demo.task.params.coordination.tau_held == held and held[0] != 0.3
     finally:
         client.close()
 
 
-TABLES_FIT = """() => [...document.querySelectorAll("table")].map((table) => {
-    const cells = [...table.querySelectorAll("th, td")];
-    return {
-        overflow: table.getBoundingClientRect().width - table.parentElement.clientWidth,
-        clipped: cells.filter((c) => c.scrollWidth > c.clientWidth + 1).map((c) => c.innerText),
-    };
-})"""
-
-
-@pytest.mark.skip(
-    reason="unverified: passed alone here but failed in the clean-clone CI run after the "
-    "other browser tests; issue 26 stays open for it"
-)
 def test_result_tables_fit_the_panel(demo_page: BrowserPage) -> None:
+    """The contact scene's lesson as its guide tells it: a modulated run, then one with
+    modulation off (Run again); the table of both runs, each filed under its mode, fits."""
     page, demo = demo_page.page, demo_page.demo
     demo_page.select_scene("contact")
-    # A run is filed in the table when the next one starts (Run again).
-    page.get_by_role("button", name="Run again", exact=True).click()
-    assert demo_page.wait_for(lambda: bool(demo.task.controller.last_runs), 90)
-    assert demo_page.wait_for(lambda: len(page.evaluate(TABLES_FIT)) > 0)
-    for table in page.evaluate(TABLES_FIT):
-        assert table["overflow"] <= 1.0, table
-        assert table["clipped"] == [], table
+    controller = demo.task.controller
+    # A run is filed when it ends (the assessment's end of a run, at most ~28 s simulated).
+    assert demo_page.wait_for(lambda: True in controller.last_runs, RUN_TIMEOUT, poll=1.0)
+    page.get_by_role("checkbox", name="Modulation on").uncheck(timeout=CLICK_TIMEOUT * 1000)
+    assert demo_page.wait_for(lambda: not demo.task.params.modulated)
+    page.get_by_role("button", name="Run again", exact=True).click(timeout=CLICK_TIMEOUT * 1000)
+    assert demo_page.wait_for(lambda: False in controller.last_runs, RUN_TIMEOUT, poll=1.0)
+    caption = page.get_by_text("M = I: run 2, ended", exact=False)
+    assert demo_page.wait_for(lambda: caption.count() == 1)
+    assert demo_page.tables_that_do_not_fit() == []

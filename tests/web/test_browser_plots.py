@@ -27,18 +27,7 @@ def _line_pixels(page: BrowserPage) -> dict[str, dict[str, int]]:
     }
 
 
-UNVERIFIED = (
-    "unverified: seen failing (dual: tau_1's line found with 0 pixels) or not finishing in "
-    "Chromium under load; issue 26 stays open for it"
-)
-"""Why a browser test is skipped: it has not yet passed end to end here (see the issue)."""
-
-
-@pytest.mark.parametrize(
-    "name",
-    [pytest.param(n, marks=pytest.mark.skip(reason=UNVERIFIED)) if n == "dual" else n
-     for n in SCENES],
-)  # fmt: skip
+@pytest.mark.parametrize("name", list(SCENES))
 def test_every_plot_draws_its_lines_after_three_seconds_of_play(
     demo_page: BrowserPage, name: str
 ) -> None:
@@ -55,11 +44,10 @@ def test_every_plot_draws_its_lines_after_three_seconds_of_play(
         return all(n >= LINE_PIXELS for series in drawn.values() for n in series.values())
 
     if demo.panel.plots:
-        assert demo_page.wait_for(every_series_drawn, 20, poll=0.5), drawn
+        assert demo_page.wait_for(every_series_drawn, 60, poll=0.5), drawn
     assert demo_page.errors_since(errors) == []
 
 
-@pytest.mark.skip(reason=UNVERIFIED)
 def test_cycling_through_every_scene_twice_gives_no_console_error(
     demo_page: BrowserPage,
 ) -> None:
@@ -69,6 +57,6 @@ def test_cycling_through_every_scene_twice_gives_no_console_error(
             demo_page.select_scene(name)
         shown = demo_page.demo.pump.frames_rendered
         assert demo_page.wait_for(
-            lambda shown=shown: demo_page.demo.pump.frames_rendered > shown + 10
+            lambda shown=shown: demo_page.demo.pump.frames_rendered > shown + 10, 60
         )
     assert demo_page.errors_since(errors) == []

@@ -199,14 +199,38 @@ def test_no_update_reaches_a_component_removed_by_a_scene_switch() -> None:
             demo.app.submit(cmd.LoadScene(scene))
             assert wait_for(lambda scene=scene: demo.app.scene.name == scene, 60)
         assert wait_for(lambda: _gui_updates(client, _first_plot(demo), "data") >= 3, 30)
-        removed, late = set(), []
-        for m in list(client.messages):
+        removed, late, hurried = set(), [], []
+        messages = list(client.messages)
+        last_update: dict[str, int] = {}
+        for i, m in enumerate(messages):
             if m.get("type") == "GuiRemoveMessage":
                 removed.add(m["uuid"])
-            elif m.get("type") == "GuiUpdateMessage" and m["uuid"] in removed:
-                late.append(m)
-        assert removed, "a scene switch removes the old panel"
+                # Removed only once the next scene's plots have been sent frames: viser's
+                # client applies a batch's updates after its removals, so an update of a
+                # component just before its removal would find it gone in the browser.
+                if (
+                    m["uuid"] in last_update
+                    and _plot_frames(messages, last_update[m["uuid"]], i) < 3
+                ):
+                    hurried.append(m["uuid"])
+            elif m.get("type") == "GuiUpdateMessage":
+                if m["uuid"] in removed:
+                    late.append(m)
+                last_update[m["uuid"]] = i
+        assert removed, "a scene switch removes the old panel (at the switch after)"
         assert late == []
+        assert hurried == []
+
+
+def _plot_frames(messages: list[dict], start: int, end: int) -> int:
+    """Plot data updates in ``messages[start + 1 : end]`` to plots created after ``start``
+    (the next scene's)."""
+    created = {m["uuid"] for m in messages[start + 1 : end] if m.get("type") == "GuiUplotMessage"}
+    return sum(
+        1
+        for m in messages[start + 1 : end]
+        if m.get("type") == "GuiUpdateMessage" and m["uuid"] in created and "data" in m["updates"]
+    )
 
 
 def _first_plot(demo) -> str:
