@@ -33,6 +33,12 @@ def test_browser_drives_the_simulation(demo_page: BrowserPage) -> None:
     page.get_by_role("button", name="Step", exact=True).click()
     assert demo_page.wait_for(lambda: demo.app.task.sim.time > frozen)
     assert demo.app.task.sim.time == pytest.approx(frozen + demo.app.task.sim.control_dt)
+    # ... and back: the module's next tests find the simulation running.
+    page.get_by_role("button", name="Play", exact=True).click()
+    assert demo_page.wait_for(lambda: demo.app.state is State.RUNNING)
+    assert demo_page.wait_for(
+        lambda: page.get_by_role("button", name="Pause", exact=True).count() == 1
+    )
 
     # Move the speed slider with the keyboard, as a user would.
     slider = page.get_by_role("slider").first
@@ -101,6 +107,7 @@ def test_result_tables_fit_the_panel(demo_page: BrowserPage) -> None:
     page, demo = demo_page.page, demo_page.demo
     demo_page.select_scene("contact")
     controller = demo.task.controller
+    assert demo.app.state is State.RUNNING, "the runs need the simulation running"
     # A run is filed when it ends (the assessment's end of a run, at most ~28 s simulated).
     assert demo_page.wait_for(lambda: True in controller.last_runs, RUN_TIMEOUT, poll=1.0)
     page.get_by_role("checkbox", name="Modulation on").uncheck(timeout=CLICK_TIMEOUT * 1000)
