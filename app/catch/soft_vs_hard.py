@@ -35,9 +35,10 @@ its arm and a bounced-out object flies off by tens of cm, so one lane's throw st
 the two arms; seen from the side, both flights cross the picture)."""
 AFTERMATH = 0.4
 """s of simulated time kept after a throw is judged (ours: where the object went)."""
-CAMERA_OFFSET = (0.0, -3.3, 0.7)
+CAMERA_OFFSET = (0.0, -3.6, 0.7)
 """m from the lanes' middle: from the side, a little above the hands (ours, framed by eye:
-both arms and both flights in one view)."""
+both arms, both flights and the labels under and above the arms in one view, with a margin
+left of the first arm once the browser moves the view clear of its panel)."""
 
 
 def verdict(row: dict[str, Any]) -> str:

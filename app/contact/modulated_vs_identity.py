@@ -26,9 +26,10 @@ from app.sim.scene_builder import BOARD_CENTRE
 
 LANE_SPACING = 1.8
 """m between the two arms along x (ours: an arm and its 60 cm board, and a gap)."""
-CAMERA_OFFSET = (0.0, -2.4, 0.3)
+CAMERA_OFFSET = (0.0, -2.6, 0.3)
 """m from the lanes' middle: from the side, a little above the boards (ours, framed by eye:
-both arms, both boards and the tools' height above them in one view)."""
+both arms, both boards, the tools' height above them and the labels in one view, with a
+margin left of the first arm once the browser moves the view clear of its panel)."""
 VARIANTS = (("modulated", True), ("M = I", False))
 
 

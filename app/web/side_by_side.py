@@ -6,7 +6,8 @@ scene's last throw, the contact scene's next approach), the playback speed, "Pla
 scene's comparison (the catch scene's "Soft vs hard", the contact scene's
 "Modulated vs M = I") has its two runs, the view draws them as two copies of the scene's
 model, each lane ``lane_offset(i)`` from the first, labelled with its variant and verdict,
-its figures under it; every browser's camera is moved to see both, and the runs play
+its figures under it; every browser's camera is moved to see both (in the part of the view
+the control panel leaves open, `open_view_camera`), and the runs play
 together, in real time or in slow motion (`SPEEDS`), then hold their last frame. The lanes
 stand AWAY from the live scene (which goes on where it is), on their own floor: "Back to the
 live scene" brings a browser's camera back. Each lane is mjviser's `ViserMujocoScene` of a
@@ -29,7 +30,7 @@ import viser
 from mjviser import ViserMujocoScene
 
 from app.core.side_by_side import SPEEDS, Comparison, SideBySide
-from app.core.task import Task
+from app.core.task import CameraPreset, Task
 from app.runtime import commands as cmd
 from app.web.panel import Submit
 
@@ -41,11 +42,31 @@ RENDER_HZ = 30.0
 """Poses sent per second while playing (the live scene's rate, `app.web.server`)."""
 LABEL_STEP = 0.09
 """m between the stacked figure labels under a lane (ours: one line of screen text)."""
+PANEL_PX = 335.0
+"""px of the view's right side the control panel covers: viser's "medium" control width,
+20 em of 16 px (`app.web.server`'s theme; viser's client, controlWidth.ts), and its 15 px
+margin (measured in Chromium: the panel's left edge at 945 px of 1280)."""
+FRAMED_HEIGHT_PX = 800.0
+"""The view height `open_view_camera` frames for (ours: 1280 x 800, a common laptop screen
+and the narrowest open part; a larger view leaves more room on the left)."""
 
 
 def _point(values: np.ndarray) -> tuple[float, float, float]:
     x, y, z = (float(v) for v in values)
     return x, y, z
+
+
+def open_view_camera(camera: CameraPreset, fov: float) -> CameraPreset:
+    """``camera`` moved sideways (its look-at too) so that what it centred stands in the
+    middle of the part of a FRAMED_HEIGHT_PX-high view the panel leaves open, on the left;
+    ``fov`` is the browser camera's vertical field of view (rad). The centre has to show
+    PANEL_PX / 2 left of the view's centre: at the look-at's distance that is this many m."""
+    position, look_at = np.asarray(camera.position), np.asarray(camera.look_at)
+    forward = look_at - position
+    right = np.cross(forward, (0.0, 0.0, 1.0))  # the browser's up is +z (`app.web.server`)
+    pan = PANEL_PX * float(np.linalg.norm(forward)) * np.tan(fov / 2) / FRAMED_HEIGHT_PX
+    shift = pan * right / np.linalg.norm(right)
+    return CameraPreset(_point(position + shift), _point(look_at + shift))
 
 
 class _UnderNode:
@@ -186,8 +207,9 @@ class SideBySideView:
         self.again.disabled = self.back.disabled = False
         away = np.asarray(AWAY)
         for client in self.server.get_clients().values():
-            client.camera.position = tuple(away + shown.camera.position)
-            client.camera.look_at = tuple(away + shown.camera.look_at)
+            camera = open_view_camera(shown.camera, client.camera.fov)
+            client.camera.position = tuple(away + camera.position)
+            client.camera.look_at = tuple(away + camera.look_at)
         self._start = self.clock()
         self._pose(shown, 0.0)
 

@@ -1,11 +1,13 @@
 """Driving the demo in a real headless browser: Debian's Chromium through playwright.
 
-One Chromium per test module (the `chromium` fixture in tests/web/conftest.py) and one page
-reused by the module's tests (`demo_page`): viser's first frames in software WebGL take
-6-8 s, a cost paid once. `BrowserPage` records every console error and page error, waits on
-conditions while the page keeps running (playwright delivers the page's events only inside
-its own calls, so waiting polls with ``page.wait_for_timeout``), switches scenes with the
-Scene dropdown as a user does, and reads what a plot canvas draws.
+One Chromium per test module (the `chromium` fixture in tests/web/conftest.py) and one server
+and page reused by the module's tests (each module's `demo_page`, resized where a check needs
+another size): viser's first frames in software WebGL take 6-8 s, a cost paid once.
+`BrowserPage` records every console error and page error, waits on conditions while the page
+keeps running (playwright delivers the page's events only inside its own calls, so waiting
+polls with ``page.wait_for_timeout``), switches scenes with the Scene dropdown as a user does,
+reads what a plot canvas draws, and finds where the 3-D view draws a scene node (viser draws
+its labels in WebGL, not as page elements: `drawn_boxes` hides the nodes and compares).
 """
 
 from __future__ import annotations
@@ -51,6 +53,34 @@ TABLES_THAT_DO_NOT_FIT = """() => [...document.querySelectorAll("table")].map((t
 }).filter((t) => t.overflow > 1 || t.clipped.length > 0)"""
 """`BrowserPage.tables_that_do_not_fit` (1 px of rounding allowed)."""
 
+PANEL = '[data-testid="floating-panel"]'
+"""viser's control panel (the test id its client gives it, ControlPanelDock.tsx)."""
+
+OPEN_VIEW_AREA = f"""() => {{
+    const canvas = [...document.querySelectorAll("canvas")]
+        .filter((c) => !c.closest(".uplot-container"))
+        .map((c) => c.getBoundingClientRect())
+        .sort((a, b) => b.width * b.height - a.width * a.height)[0];
+    const panel = document.querySelector('{PANEL}').getBoundingClientRect();
+    const right = panel.left > canvas.left ? Math.min(canvas.right, panel.left) : canvas.right;
+    return [canvas.left, canvas.top, right, canvas.bottom];
+}}"""
+"""`BrowserPage.open_view_area`: the 3-D canvas (the page's largest canvas outside the plots)
+left of the control panel."""
+
+OVERLAYS_HIDDEN = f"""(hidden) => {{
+    for (const element of document.querySelectorAll(
+        '{PANEL}, .mantine-Notifications-root, .mantine-Notification-root'
+    )) element.style.visibility = hidden ? "hidden" : "";
+}}"""
+"""Hides (true) or shows again (false) the control panel and the notifications."""
+
+PANEL_SETTLED = f"""() => {{
+    const panel = document.querySelector('{PANEL}').getBoundingClientRect();
+    return panel.right <= window.innerWidth && panel.right > window.innerWidth - 40;
+}}"""
+"""`BrowserPage.panel_settled` (ours: viser's panel keeps ~15 px from the right edge)."""
+
 requires_chromium = [
     pytest.mark.browser,
     pytest.mark.skipif(
@@ -82,6 +112,14 @@ def scene_is_drawn(png: bytes) -> bool:
     return canvas.std() > 8.0 and len(np.unique(canvas.reshape(-1, 3), axis=0)) > 200
 
 
+def _changed_box(before: np.ndarray, after: np.ndarray) -> tuple[int, int, int, int] | None:
+    """(left, top, right, bottom), px, of the pixels that differ; None if none do."""
+    rows, columns = np.nonzero(np.any(before != after, axis=2))
+    if len(rows) == 0:
+        return None
+    return int(columns.min()), int(rows.min()), int(columns.max()) + 1, int(rows.max()) + 1
+
+
 def hex_rgb(color: str) -> tuple[int, int, int]:
     """(r, g, b) of a CSS colour ``#rrggbb``."""
     value = color.lstrip("#")
@@ -104,11 +142,14 @@ class BrowserPage:
             self.console_errors.append(message.text)
 
     @classmethod
-    def open(cls, browser: Any, demo: DemoServer, viewport: dict | None = None) -> BrowserPage:
-        """A new page on ``demo``, returned once its 3-D scene is drawn."""
+    def open(
+        cls, browser: Any, demo: DemoServer, viewport: dict | None = None, dpr: float = 1.0
+    ) -> BrowserPage:
+        """A new page on ``demo``, returned once its 3-D scene is drawn; ``dpr``, the 3-D
+        canvas's pixels per CSS px (viser's ``fixedDpr``: fixed, not lowered under load)."""
         context = browser.new_context(viewport=viewport or VIEWPORT)
         page = cls(context.new_page(), demo)
-        page.page.goto(f"http://127.0.0.1:{demo.port}/")
+        page.page.goto(f"http://127.0.0.1:{demo.port}/?fixedDpr={dpr}")
         assert page.wait_for(page.scene_is_drawn, FIRST_FRAME_TIMEOUT, poll=1.0), (
             "the 3-D scene was not drawn"
         )
@@ -182,6 +223,62 @@ class BrowserPage:
                 [*hex_rgb(color), tolerance],
             )
         )
+
+    def open_view_area(self) -> tuple[float, float, float, float]:
+        """(left, top, right, bottom), CSS px: the part of the 3-D canvas the control panel
+        does not cover (the panel floats over the canvas's right side)."""
+        return tuple(self.page.evaluate(OPEN_VIEW_AREA))
+
+    def screenshot(self) -> np.ndarray:
+        """The page as an (H, W, 3) array, one pixel per CSS px (the page's scale is 1)."""
+        return image_of(self.page.screenshot(timeout=FIRST_FRAME_TIMEOUT * 1000))
+
+    def still_screenshot(self, timeout: float = 60.0) -> np.ndarray:
+        """A screenshot equal to the one before it: the page has drawn what it was sent."""
+        shots = [self.screenshot()]
+
+        def still() -> bool:
+            shots.append(self.screenshot())
+            return bool(np.array_equal(shots[-2], shots[-1]))
+
+        assert self.wait_for(still, timeout, poll=0.3), "the page kept changing"
+        return shots[-1]
+
+    def drawn_boxes(
+        self, shows: list[Callable[[bool], None]], timeout: float = 60.0
+    ) -> list[tuple[int, int, int, int] | None]:
+        """(left, top, right, bottom), px, for each of ``shows``: where the page draws what
+        ``show(True)`` shows and ``show(False)`` hides (scene nodes; the page must be still
+        otherwise). Hidden one after the other, each compared with the picture before it,
+        then all shown again; measured with the control panel and notifications hidden, so
+        that what they would cover counts. None where nothing is drawn."""
+        self.page.evaluate(OVERLAYS_HIDDEN, True)
+        boxes = []
+        try:
+            shown = before = self.still_screenshot(timeout)
+            for show in shows:
+                show(False)
+                assert self.wait_for(
+                    lambda before=before: not np.array_equal(self.screenshot(), before),
+                    timeout,
+                    poll=0.3,
+                ), "hiding it changed nothing on the page"
+                after = self.still_screenshot(timeout)
+                boxes.append(_changed_box(before, after))
+                before = after
+            for show in shows:
+                show(True)
+            assert self.wait_for(
+                lambda: np.array_equal(self.screenshot(), shown), timeout, poll=0.3
+            ), "showing them again did not give the same picture"
+        finally:
+            self.page.evaluate(OVERLAYS_HIDDEN, False)
+        return boxes
+
+    def panel_settled(self) -> bool:
+        """The control panel stands in the page's top-right corner (after a resize, viser's
+        client moves it there on a later frame)."""
+        return bool(self.page.evaluate(PANEL_SETTLED))
 
     def tables_that_do_not_fit(self) -> list[dict]:
         """The page's tables wider than the panel box that holds them, or with a clipped

@@ -1,4 +1,5 @@
-"""Browser fixtures (tests/web/browser.py): one Chromium per module, one page per module."""
+"""Browser fixtures (tests/web/browser.py): one Chromium per module (each browser module
+starts its own server and page, `demo_page`)."""
 
 from __future__ import annotations
 
@@ -7,8 +8,7 @@ from typing import Any
 
 import pytest
 
-from app.web.server import DemoServer
-from tests.web.browser import BrowserPage, launch_chromium
+from tests.web.browser import launch_chromium
 
 
 @pytest.fixture(scope="module")
@@ -21,18 +21,3 @@ def chromium() -> Iterator[Any]:
             yield browser
         finally:
             browser.close()
-
-
-@pytest.fixture(scope="module")
-def demo_page(chromium: Any) -> Iterator[BrowserPage]:
-    """A served demo (reach scene, playing) and one page showing it, shared by the module's
-    tests: a test that switches scenes leaves the page on that scene for the next one."""
-    demo = DemoServer(scene="reach", port=0).start()
-    try:
-        page = BrowserPage.open(chromium, demo)
-        try:
-            yield page
-        finally:
-            page.close()
-    finally:
-        demo.stop()

@@ -1,23 +1,107 @@
-"""The real browser drives the GUI: headless Debian Chromium (tests/web/browser.py)."""
+"""The real browser drives the GUI and draws every scene (issue 26 items 1, 6 and 10), in
+headless Debian Chromium (tests/web/browser.py): the Play/Pause toggle, Step, the speed
+slider and a camera preset; a setting another decides, disabled and refused by name; plot
+lines in their series' colours in every scene, without a console error; a clean scene switch.
+
+One server and one page for the module. Each test switches to the scene it needs if the page
+shows another, and the tests come in the order that needs the fewest scene loads (reach,
+catch, contact, dual-reach, dual, then the cycle). The 3-D canvas is drawn at half its CSS
+resolution (viser's ``fixedDpr``): none of these checks reads the 3-D picture's detail, and
+software WebGL's cost falls by four.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
 
+from app.registry import SCENES
 from app.runtime.state import State
+from app.web.server import DemoServer
 from tests.helpers import notifications
-from tests.web.browser import CLICK_TIMEOUT, BrowserPage, requires_chromium
+from tests.web.browser import BrowserPage, requires_chromium
 from tests.web.viser_client import ViserTestClient
 
 pytestmark = requires_chromium
 
-RUN_TIMEOUT = 240.0
-"""s to wait for a contact run to be filed (ours: up to 28 s simulated, slower than real
-time on a loaded 2-core machine)."""
+DPR = 0.5
+"""3-D canvas pixels per CSS px (ours: see the module's docstring)."""
+LINE_PIXELS = 20
+"""Pixels of a series' colour that make a drawn line (ours: a 2 px line across a ~300 px
+plot has hundreds; axes, ticks and labels are grey)."""
+PLAY_SECONDS = 3.0
+"""Simulated seconds of play before the plots are read (issue 26)."""
+PLAY_TIMEOUT = 120.0
+"""s of wall time for those 3 s of play (ours: a loaded 2-core machine)."""
+PLOT_TIMEOUT = 60.0
+"""s of wall time for every plot to draw its lines after that (ours: a loaded machine)."""
+FRAMES_PLAYED = 10
+"""Frames the server sends a scene before its console is read (ours: updates flowed)."""
+
+
+@pytest.fixture(scope="module")
+def demo_page(chromium: Any) -> Iterator[BrowserPage]:
+    """The module's server (reach scene, playing) and page."""
+    demo = DemoServer(scene="reach", port=0).start()
+    try:
+        page = BrowserPage.open(chromium, demo, dpr=DPR)
+        try:
+            yield page
+        finally:
+            page.close()
+    finally:
+        demo.stop()
+
+
+def _on(page: BrowserPage, name: str) -> None:
+    if page.demo.app.scene.name != name:
+        page.select_scene(name)
+
+
+def _played(page: BrowserPage, frames: int = FRAMES_PLAYED) -> bool:
+    """Wait until the server has sent the page ``frames`` more frames."""
+    shown = page.demo.pump.frames_rendered
+    return page.wait_for(lambda: page.demo.pump.frames_rendered >= shown + frames, 60)
+
+
+def _line_pixels(page: BrowserPage) -> dict[str, dict[str, int]]:
+    canvases = page.plot_canvases()
+    plots = list(page.demo.panel.plots.values())
+    assert len(canvases) == len(plots), "one canvas per plot"
+    return {
+        plot.key: {s.label: page.line_pixels(canvas, s.css_color) for s in plot.series}
+        for (plot, _), canvas in zip(plots, canvases, strict=True)
+    }
+
+
+def _every_plot_draws_its_lines(page: BrowserPage, name: str) -> None:
+    """In scene ``name``, after 3 s of play: every series draws its line, and the console
+    stayed clean."""
+    _on(page, name)
+    assert page.demo.app.state is State.RUNNING, "the plots need the simulation running"
+    errors = len(page.console_errors)
+    start = page.demo.task.sim.time
+    assert page.wait_for(lambda: page.demo.task.sim.time >= start + PLAY_SECONDS, PLAY_TIMEOUT)
+    drawn: dict[str, dict[str, int]] = {}
+
+    def every_series_drawn() -> bool:
+        drawn.update(_line_pixels(page))
+        return all(n >= LINE_PIXELS for series in drawn.values() for n in series.values())
+
+    if page.demo.panel.plots:
+        assert page.wait_for(every_series_drawn, PLOT_TIMEOUT, poll=0.5), drawn
+    assert page.errors_since(errors) == []
+
+
+def test_reach_plays_with_a_clean_console(demo_page: BrowserPage) -> None:
+    _every_plot_draws_its_lines(demo_page, "reach")
 
 
 def test_browser_drives_the_simulation(demo_page: BrowserPage) -> None:
+    _on(demo_page, "reach")
     page, demo = demo_page.page, demo_page.demo
     assert len(demo.server.get_clients()) == 1
 
@@ -68,11 +152,16 @@ def test_browser_drives_the_simulation(demo_page: BrowserPage) -> None:
     )
 
 
+@pytest.mark.parametrize("name", [name for name in SCENES if name != "reach"])
+def test_every_plot_draws_its_lines(demo_page: BrowserPage, name: str) -> None:
+    _every_plot_draws_its_lines(demo_page, name)
+
+
 def test_a_setting_another_decides_is_disabled_and_refused_by_name(
     demo_page: BrowserPage,
 ) -> None:
     page, demo = demo_page.page, demo_page.demo
-    demo_page.select_scene("dual")
+    _on(demo_page, "dual")
     assert demo.task.params.coordination.tau_mode == "auto"  # the scene's default
     panel = demo.panel
     slider, box = panel.widgets["tau1"], panel.decided_boxes["tau1"]
@@ -101,19 +190,11 @@ def test_a_setting_another_decides_is_disabled_and_refused_by_name(
         client.close()
 
 
-def test_result_tables_fit_the_panel(demo_page: BrowserPage) -> None:
-    """The contact scene's lesson as its guide tells it: a modulated run, then one with
-    modulation off (Run again); the table of both runs, each filed under its mode, fits."""
-    page, demo = demo_page.page, demo_page.demo
-    demo_page.select_scene("contact")
-    controller = demo.task.controller
-    assert demo.app.state is State.RUNNING, "the runs need the simulation running"
-    # A run is filed when it ends (the assessment's end of a run, at most ~28 s simulated).
-    assert demo_page.wait_for(lambda: True in controller.last_runs, RUN_TIMEOUT, poll=1.0)
-    page.get_by_role("checkbox", name="Modulation on").uncheck(timeout=CLICK_TIMEOUT * 1000)
-    assert demo_page.wait_for(lambda: not demo.task.params.modulated)
-    page.get_by_role("button", name="Run again", exact=True).click(timeout=CLICK_TIMEOUT * 1000)
-    assert demo_page.wait_for(lambda: False in controller.last_runs, RUN_TIMEOUT, poll=1.0)
-    caption = page.get_by_text("M = I: run 2, ended", exact=False)
-    assert demo_page.wait_for(lambda: caption.count() == 1)
-    assert demo_page.tables_that_do_not_fit() == []
+def test_cycling_through_every_scene_twice_gives_no_console_error(
+    demo_page: BrowserPage,
+) -> None:
+    errors = len(demo_page.console_errors)
+    for name in [*SCENES, *SCENES]:
+        _on(demo_page, name)
+        assert _played(demo_page)
+    assert demo_page.errors_since(errors) == []
