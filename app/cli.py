@@ -82,6 +82,12 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument(
         "--max-clients", type=_positive_int, default=MAX_CLIENTS, help="browsers served at once"
     )
+    serve.add_argument(
+        "--in-process",
+        action="store_true",
+        help="run the simulation on a thread of the server's process (default: in a worker "
+        "process of its own, so that serving many browsers does not slow the physics)",
+    )
 
     bench = sub.add_parser("bench", help="benchmarks: IK speed, LASA learning quality")
     bench.add_argument(
@@ -115,6 +121,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--clients", type=_client_count, default=8, help="load: websocket clients")
     bench.add_argument("--seconds", type=_seconds, default=60.0, help="load: seconds measured")
     bench.add_argument("--scene", type=_scene, default="catch", help="load: the scene served")
+    bench.add_argument(
+        "--in-process",
+        action="store_true",
+        help="load: the simulation on a thread of the server's process (default: a worker)",
+    )
 
     assess = sub.add_parser("assess", help="systematic headless experiments")
     assess.add_argument("what", choices=list(ASSESSMENTS))
@@ -443,7 +454,7 @@ def _serve(args: argparse.Namespace) -> int:
         )
     server = DemoServer(
         scene=args.scene, host=args.host, port=args.port, seed=args.seed,
-        presenter_token=token, max_clients=args.max_clients,
+        presenter_token=token, max_clients=args.max_clients, worker=not args.in_process,
     )  # fmt: skip
     server.serve_forever()
     return 0
@@ -500,7 +511,9 @@ def _bench_arguments(args: argparse.Namespace) -> dict:
     if args.what == "load":
         from app.bench.load import LoadParams
 
-        return {"params": LoadParams(args.clients, args.seconds, args.scene)}
+        return {
+            "params": LoadParams(args.clients, args.seconds, args.scene, in_process=args.in_process)
+        }
     if args.what == "lasa":
         return {"orders": (1, 2) if args.order == "both" else (int(args.order),),
                 "shapes": args.shapes}  # fmt: skip

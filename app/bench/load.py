@@ -1,22 +1,25 @@
 """`compliant-ds bench load`: the demo server under a lecture hall's load (issue 16).
 
-The server (`DemoServer`, the real one) runs in this process on a loopback port; N real
-websocket clients speaking viser's protocol (`app.bench.viser_protocol`) run in a second
-process, so that decoding their frames does not compete with the physics thread for this
-interpreter's lock (a browser decodes on the student's laptop, not on the server). A few
-clients drive as a presenter does: they move the scene's sliders within their ranges,
-press the scene's buttons (Throw) and drag an arm link with the mouse spring; the rest
-watch.
+The server (`DemoServer`, the real one) runs in this process on a loopback port, its
+simulation in a worker process as `serve` runs it (``in_process=True``: on a thread of this
+process, as before issue 25); N real websocket clients speaking viser's protocol
+(`app.bench.viser_protocol`) run in a second process, so that decoding their frames does not
+compete with the server for this interpreter's lock (a browser decodes on the student's
+laptop, not on the server). A few clients drive as a presenter does: they move the scene's
+sliders within their ranges, press the scene's buttons (Throw) and drag an arm link with
+the mouse spring; the rest watch.
 
 Measured after a warm-up (connections and first scene build are not the steady state):
 
-- real-time factor, sampled from ``server.app.runtime.realtime_factor`` every
+- real-time factor, sampled from ``server.realtime_factor`` (the simulation's own, as its
+  last frame said) every
   `SAMPLE_PERIOD` (the runtime's own measuring window): min and median, and their ratio
   to the requested speed (the target is ≥ 0.95 of it);
 - the interval between scene updates (frames that move the bodies) each client receives:
   median and p99 over every client's intervals, and the worst client's p99;
 - this process's CPU (100 % = one core) and RSS at the start and end, from /proc
-  (psutil is not a dependency); ``rss_growth_mb`` is end minus after-warm-up;
+  (psutil is not a dependency); ``rss_growth_mb`` is end minus after-warm-up; with a
+  worker, its CPU and RSS the same way (``worker_*``);
 - the machine's 1-minute load average at the start and end (other work on the cores), and
   a timeline of (seconds, RSS, RTF) every 30 s, to read a soak's trend, and the RSS trend
   (``rss_slope_mb_per_min``, least squares over the timeline: the end value alone
@@ -72,6 +75,8 @@ class LoadParams:
     scene: str = "catch"
     drivers: int = DRIVERS
     seed: int = 0
+    in_process: bool = False
+    """The simulation on a thread of the server's process instead of a worker process."""
 
     def __post_init__(self) -> None:
         if self.clients < 1:
@@ -91,17 +96,24 @@ class DriverPlan:
     drag: tuple[str, int, tuple[float, float, float]] | None  # (mesh node, instance, point)
 
 
-def _rss_mb() -> float:
-    with open("/proc/self/status") as status:
+def _rss_mb(pid: int | str = "self") -> float:
+    with open(f"/proc/{pid}/status") as status:
         for line in status:
             if line.startswith("VmRSS:"):
                 return int(line.split()[1]) / 1024.0
-    raise RuntimeError("no VmRSS in /proc/self/status")
+    raise RuntimeError(f"no VmRSS in /proc/{pid}/status")
 
 
 def _cpu_seconds() -> float:
     times = os.times()
     return times.user + times.system
+
+
+def _process_cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of process ``pid`` (/proc/PID/stat fields 14 and 15)."""
+    with open(f"/proc/{pid}/stat") as stat:
+        fields = stat.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _percentile(values: list[float], q: float) -> float | None:
@@ -118,7 +130,9 @@ def _slope_per_minute(timeline: list[list[float]]) -> float | None:
 
 
 def _driver_plan(server: Any) -> DriverPlan:
-    scene, panel, task = server.app.scene, server.panel, server.task
+    from app.registry import scene_named
+
+    scene, panel, task = scene_named(server.scene_name), server.panel, server.shown_task
     sliders = tuple(
         (panel.widgets[entry.key]._impl.uuid, entry.low, entry.high)
         for entry in scene.table
@@ -240,11 +254,14 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
     rss_before = _rss_mb()
     # Served as a teacher would serve a hall of this size: room for every client.
     capacity = max(MAX_CLIENTS, params.clients)
-    server = DemoServer(params.scene, port=0, seed=params.seed, max_clients=capacity).start()
+    server = DemoServer(
+        params.scene, port=0, seed=params.seed, max_clients=capacity,
+        worker=not params.in_process,
+    ).start()  # fmt: skip
     reported: list[str] = []
     refused: list[str] = []
-    server.app.on_error.append(reported.append)
-    server.app.on_refusal.append(refused.append)
+    server.on_error.append(reported.append)
+    server.on_refusal.append(refused.append)
     error_log = _ErrorLog()
     logging.getLogger("app").addHandler(error_log)
     # spawn: a fresh interpreter, not a fork of one with the server's threads running.
@@ -261,6 +278,9 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
         process.start()
         tag, _ = results.get(timeout=60.0 + 0.5 * params.clients)
         assert tag == "connected"
+        deadline = time.monotonic() + 60.0  # a worker's first frames (its imports: seconds)
+        while server.last_readout.time == 0.0 and time.monotonic() < deadline:
+            time.sleep(0.05)
         deadline = time.monotonic() + 10.0  # viser counts a client once its camera arrives
         while len(server.server.get_clients()) < params.clients and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -268,22 +288,32 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
         if connected != params.clients:
             errors.append(f"{connected} of {params.clients} clients connected")
         time.sleep(WARMUP_SECONDS)
+        worker = None if params.in_process else server.link.process
         rss_start, cpu0, wall0 = _rss_mb(), _cpu_seconds(), time.monotonic()
+        if worker is not None:
+            worker_rss_start, worker_cpu0 = _rss_mb(worker.pid), _process_cpu_seconds(worker.pid)
         load_start = os.getloadavg()[0]  # the machine's other work, for reading the figures
         reported.clear()
         refused.clear()
         end = wall0 + params.seconds
-        timeline: list[list[float]] = [
-            [0.0, round(rss_start, 1), server.app.runtime.realtime_factor]
-        ]
+        timeline: list[list[float]] = [[0.0, round(rss_start, 1), server.realtime_factor]]
         while (now := time.monotonic()) < end:
             time.sleep(min(SAMPLE_PERIOD, end - now))
-            rtf.append(server.app.runtime.realtime_factor)
+            rtf.append(server.realtime_factor)
             if len(rtf) % TIMELINE_SAMPLES == 0:
                 timeline.append([round(time.monotonic() - wall0, 1), round(_rss_mb(), 1), rtf[-1]])
         cpu_percent = 100.0 * (_cpu_seconds() - cpu0) / (time.monotonic() - wall0)
         rss_end = _rss_mb()
-        speed = server.app.runtime.speed
+        worker_figures: dict[str, Any] = {}
+        if worker is not None and worker.is_alive():
+            worker_figures = {
+                "worker_cpu_percent": 100.0
+                * (_process_cpu_seconds(worker.pid) - worker_cpu0)
+                / (time.monotonic() - wall0),
+                "worker_rss_start_mb": worker_rss_start,
+                "worker_rss_end_mb": _rss_mb(worker.pid),
+            }
+        speed = server.last_readout.speed
         try:
             tag, client_figures = results.get(timeout=60.0)
         except queue.Empty:
@@ -306,6 +336,7 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
     per_client_p99 = [_percentile(x, 99) for x in client_figures["intervals_ms"] if x]
     return {
         "scene": params.scene,
+        "simulation": "in-process" if params.in_process else "worker",
         "clients": params.clients,
         "drivers": min(params.drivers, params.clients),
         "seconds": params.seconds,
@@ -319,6 +350,7 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
         "update_interval_ms_p99_worst_client": max(per_client_p99) if per_client_p99 else None,
         "updates_received": len(pooled) + len(per_client_p99),
         "server_cpu_percent": cpu_percent,
+        **worker_figures,
         "client_process_cpu_percent": client_figures["cpu"],
         "rss_before_server_mb": rss_before,
         "rss_start_mb": rss_start,
@@ -340,7 +372,7 @@ def format_table(figures: dict[str, Any]) -> str:
     return "\n".join(
         [
             f"{f['clients']} clients ({f['drivers']} driving) on {f['scene']}"
-            f" for {f['seconds']:g} s",
+            f" for {f['seconds']:g} s, simulation {f.get('simulation', 'in-process')}",
             f"  real-time factor   min {f['rtf_min']:.3f}  median {f['rtf_median']:.3f}"
             f"  (requested {f['requested_speed']:g}x)",
             f"  update interval    median {f['update_interval_ms_median']:.1f} ms"

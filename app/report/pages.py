@@ -438,6 +438,21 @@ PAGES: tuple[Page, ...] = (
                 "interpreter (at its recorded commit); the others with the replays in their "
                 "worker process (`app.catch.trial.REPLAYS`).",
             ),
+            Section(
+                "The simulation in a worker process or in the server's (issue 25)",
+                (
+                    "load_worker_dual",
+                    "load_in_process_dual",
+                    "load_worker_catch",
+                    "load_in_process_catch",
+                ),
+                side_by_side,
+                "Run back to back, 32 clients for 60 s each: `simulation` says where the "
+                "physics ran (`worker`: its own process, what `serve` does; `in-process`: a "
+                "thread of the server's). `load_average_1min` is the machine's other work "
+                "on its 2 cores at the start and end of each run; `worker_cpu_percent` the "
+                "worker's CPU beside the server's.",
+            ),
         ),
     ),
 )

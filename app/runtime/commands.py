@@ -3,6 +3,12 @@
 viser runs GUI callbacks on a thread pool, so they never touch MjData: they validate the
 user's input on the spot (a bad value raises ValueError there, with a message for the
 user) and queue a command; the physics loop alone applies commands, between steps.
+
+Commands are frozen dataclasses of plain data (names, numbers), so that they pickle and
+cross to a simulation worker process (`app.runtime.worker`) unchanged: a scene's button is
+named by its label (`PressAction`), a gizmo by its overlay's name (`MoveGizmo`). Only
+`SceneCall` carries a function; it is for scripts and tests that run the simulation in
+their own interpreter.
 """
 
 from __future__ import annotations
@@ -14,8 +20,10 @@ from typing import TYPE_CHECKING, ClassVar, Protocol
 
 import numpy as np
 
-from app.core.parameters import finite_vector
-from app.registry import scene_named
+from app.core.overlays import Gizmo
+from app.core.parameters import finite_pose, finite_vector
+from app.registry import SIDE_BY_SIDE, scene_named
+from app.runtime.frames import PLOT_WINDOWS
 from app.runtime.pacing import validate_speed, validate_step
 
 if TYPE_CHECKING:
@@ -33,8 +41,9 @@ class Command(Protocol):
 def plain_name(command: Command) -> str:
     """The command in the GUI's words: a button's label, else its ``what`` (else its type's
     name: a command without one must still be reported, not crash the report)."""
-    call = getattr(command, "call", None)
-    label = getattr(call, "label", None)
+    label = getattr(command, "label", None)
+    if label is None:
+        label = getattr(getattr(command, "call", None), "label", None)
     return label if isinstance(label, str) else getattr(command, "what", type(command).__name__)
 
 
@@ -162,6 +171,98 @@ class SceneCall:
 
 
 @dataclasses.dataclass(frozen=True)
+class PressAction:
+    """A scene's button (`app.core.parameters.Action`), named by its label."""
+
+    what: ClassVar[str] = "Button"
+    scene_name: str
+    label: str
+
+    def __post_init__(self) -> None:
+        labels = [action.label for action in scene_named(self.scene_name).table.actions]
+        if self.label not in labels:
+            raise ValueError(f"the {self.scene_name} scene has no button {self.label!r}")
+
+    def apply(self, app: DemoApp) -> None:
+        if app.scene.name == self.scene_name:
+            next(a for a in app.scene.table.actions if a.label == self.label)(app.task)
+
+
+@dataclasses.dataclass(frozen=True)
+class MoveGizmo:
+    """A gizmo moved by the user: its overlay's name and the new pose, checked finite
+    (`finite_pose`) when built; the gizmo's own ``move`` refuses what it cannot do."""
+
+    what: ClassVar[str] = "Gizmo"
+    scene_name: str
+    name: str
+    position: tuple[float, float, float]
+    wxyz: tuple[float, float, float, float]
+
+    def __post_init__(self) -> None:
+        self.gizmo()
+        finite_pose(self.position, self.wxyz, self.name)
+
+    def gizmo(self) -> Gizmo:
+        for overlay in scene_named(self.scene_name).overlays:
+            if isinstance(overlay, Gizmo) and overlay.name == self.name:
+                return overlay
+        raise ValueError(f"the {self.scene_name} scene has no gizmo {self.name!r}")
+
+    def apply(self, app: DemoApp) -> None:
+        if app.scene.name == self.scene_name:
+            position, rotation = finite_pose(self.position, self.wxyz, self.name)
+            self.gizmo().move(app.task, position, rotation)
+
+
+@dataclasses.dataclass(frozen=True)
+class StartComparison:
+    """The side-by-side view's button (`app.core.side_by_side.Comparison.start`)."""
+
+    what: ClassVar[str] = "Comparison"
+    scene_name: str
+
+    def __post_init__(self) -> None:
+        if self.scene_name not in SIDE_BY_SIDE:
+            raise ValueError(f"the {self.scene_name} scene has no side-by-side comparison")
+
+    @property
+    def label(self) -> str:
+        return SIDE_BY_SIDE[self.scene_name].label
+
+    def apply(self, app: DemoApp) -> None:
+        if app.scene.name == self.scene_name:
+            SIDE_BY_SIDE[self.scene_name].start(app.task)
+
+
+@dataclasses.dataclass(frozen=True)
+class Record:
+    """The Record button: start a recording for ``client_id``, or finish the one running
+    (`app.runtime.live_recording`)."""
+
+    what: ClassVar[str] = "Record"
+    client_id: int | None = None
+
+    def apply(self, app: DemoApp) -> None:
+        app.recording.press(app.task, app.scene.name, self.client_id)
+
+
+@dataclasses.dataclass(frozen=True)
+class SetPlotWindow:
+    """How many seconds the plots show (one of `PLOT_WINDOWS`)."""
+
+    what: ClassVar[str] = "Plot window"
+    seconds: float
+
+    def __post_init__(self) -> None:
+        if self.seconds not in PLOT_WINDOWS.values():
+            raise ValueError(f"a plot window is one of {sorted(PLOT_WINDOWS.values())} s")
+
+    def apply(self, app: DemoApp) -> None:
+        app.plot_window = self.seconds
+
+
+@dataclasses.dataclass(frozen=True)
 class SetParameter:
     """One parameter of the scene's table; the value is checked when the command is built
     (the task's own checks, e.g. η̄ < ρ, run when it is applied)."""
@@ -184,8 +285,11 @@ class CommandQueue:
 
     def __init__(self) -> None:
         self._queue: queue.SimpleQueue[Command] = queue.SimpleQueue()
+        self.submitted = 0
+        """Commands put so far (the panel compares it with the frames' ``applied``)."""
 
     def put(self, command: Command) -> None:
+        self.submitted += 1
         self._queue.put(command)
 
     def empty(self) -> bool:

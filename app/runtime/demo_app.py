@@ -18,6 +18,8 @@ from app.core.scene import Scene
 from app.core.task import Task
 from app.registry import scene_named
 from app.runtime.commands import Command, CommandQueue, plain_name
+from app.runtime.frames import PLOT_WINDOWS
+from app.runtime.live_recording import LiveRecording
 from app.runtime.pacing import Runtime
 from app.runtime.state import State
 
@@ -42,10 +44,17 @@ class DemoApp:
         scene_name: str = "reach",
         seed: int = 0,
         clock: Callable[[], float] = time.monotonic,
+        paused: bool = False,
     ) -> None:
+        """``paused``: start paused (a scripted run that only Steps is then deterministic)."""
         self.seed = seed
         self.clock = clock
         self.commands = CommandQueue()
+        self.commands_applied = 0
+        """Commands drained and applied (or refused) so far."""
+        self.plot_window = next(iter(PLOT_WINDOWS.values()))
+        """s of history the plots show (`app.runtime.commands.SetPlotWindow`)."""
+        self.recording = LiveRecording()
         self.drag_owner: int | None = None
         self.errors: collections.deque[str] = collections.deque(maxlen=MAX_ERRORS_KEPT)
         self.on_error: list[Callable[[str], None]] = []
@@ -57,6 +66,8 @@ class DemoApp:
         self.scene: Scene = scene_named(scene_name)
         self.task: Task = self.scene.create(seed)
         self.runtime = Runtime(self.task.sim.step, self.task.sim.control_dt, clock=clock)
+        if paused:
+            self.runtime.pause()
 
     @property
     def state(self) -> State:
@@ -69,8 +80,10 @@ class DemoApp:
         return self.runtime.fault
 
     def load_scene(self, name: str) -> None:
-        """The new scene runs if the old one ran, else it starts paused (a fault ends)."""
+        """The new scene runs if the old one ran, else it starts paused (a fault ends). A
+        recording in progress is finished first (it belongs to the old scene's model)."""
         scene = scene_named(name)
+        self.recording.finish()
         speed, running = self.runtime.speed, self.runtime.state is State.RUNNING
         self.scene, self.task = scene, scene.create(self.seed)
         self.runtime = Runtime(self.task.sim.step, self.task.sim.control_dt, clock=self.clock)
@@ -100,6 +113,7 @@ class DemoApp:
         """Apply every queued command; returns the messages of those that failed."""
         failures = []
         for command in self.commands.drain():
+            self.commands_applied += 1
             try:
                 command.apply(self)
             except ValueError as error:

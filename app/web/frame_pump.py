@@ -1,10 +1,10 @@
-"""The frame pump: what the browsers see, read between physics steps and shown by the loop.
+"""The frame pump: frames of data from the simulation, shown on viser's loop.
 
-About `RENDER_HZ` times a second the physics thread reads a frame between steps (poses,
-overlays, plots, readout: copies) and hands it to viser's loop without waiting, so the
-physics never waits for the network. While the loop has not shown the previous frame a new
-one is dropped: a busy loop shows fewer, current frames instead of a growing queue of old
-ones.
+The simulation (a physics thread, or a worker process through its pipe) reads a `Frame`
+between steps at `app.runtime.frames.FrameSchedule`'s rates and hands it here without
+waiting, so the physics never waits for the network. One frame waits at most: while the
+loop has not shown it, a newer one replaces it (`Frame.merged`: the newest of each part), so
+a busy loop shows fewer, current frames instead of a growing queue of old ones.
 """
 
 from __future__ import annotations
@@ -13,67 +13,43 @@ import logging
 import threading
 from collections.abc import Callable
 
+from app.runtime.frames import Frame
 from app.web.event_loop import LoopCalls
 
 log = logging.getLogger(__name__)
 
-RENDER_HZ = 30.0
-"""Pose updates sent to the browsers per second (ours: smooth motion, light on the link)."""
-PLOT_HZ = 10.0
-"""Plot updates per second (ours: plenty for a trace a person reads)."""
-READOUT_HZ = 2.0
-"""Readout (time, speed, real-time factor) updates per second (ours: a number a person reads)."""
-
-Show = Callable[[], None]
-"""A frame read from the simulation, to run on viser's loop."""
-ReadFrame = Callable[[bool, bool, bool], Show]
-"""Reads a frame now with its parts (poses, plots, readout) as asked."""
+Show = Callable[[Frame], bool]
+"""Shows a frame on viser's loop; whether it showed poses."""
 
 
 class FramePump:
-    """Decides which parts of a frame are due, reads them, and sends them to the loop."""
+    """Hands the newest frame to the loop, one at a time."""
 
-    def __init__(self, loop: LoopCalls, read: ReadFrame, now: float) -> None:
-        self.loop, self.read = loop, read
-        self.next_render = self.next_plot = self.next_readout = now
+    def __init__(self, loop: LoopCalls, show: Show) -> None:
+        self.loop, self.show = loop, show
         self.frames_rendered = 0
         """Frames with poses the loop has shown."""
         self.frames_dropped = 0
-        """Frames not sent because the loop had not shown the previous one yet."""
-        self._shown = threading.Event()
-        self._shown.set()
+        """Frames replaced by a newer one before the loop showed them."""
+        self._lock = threading.Lock()
+        self._waiting: Frame | None = None
 
-    def poll(self, now: float) -> None:
-        """Send the parts due at ``now`` (physics thread, between steps)."""
-        render, plot = now >= self.next_render, now >= self.next_plot
-        readout = now >= self.next_readout
-        if render:
-            self.next_render = now + 1.0 / RENDER_HZ
-        if plot:
-            self.next_plot = now + 1.0 / PLOT_HZ
-        if readout:
-            self.next_readout = now + 1.0 / READOUT_HZ
-        if render or plot or readout:
-            try:  # a frame that fails to draw is skipped: the simulation is not touched
-                self.send(self.read(render, plot, readout), render)
-            except Exception:
-                log.exception("drawing failed; the frame is skipped")
+    def send(self, frame: Frame) -> None:
+        """From any thread: the frame is shown soon, unless a newer one replaces it first."""
+        with self._lock:
+            if self._waiting is not None:
+                self._waiting = self._waiting.merged(frame)
+                self.frames_dropped += 1
+                return
+            self._waiting = frame
+        self.loop.post(self._show_waiting)
 
-    def send(self, show: Show, rendered: bool = False) -> None:
-        """Hand a frame to the loop without waiting for it, or drop it while the loop has
-        not shown the previous one (``frames_dropped``)."""
-        if not self._shown.is_set():
-            self.frames_dropped += 1
+    def _show_waiting(self) -> None:
+        with self._lock:
+            frame, self._waiting = self._waiting, None
+        if frame is None:
             return
-        self._shown.clear()
-
-        def run() -> None:
-            try:
-                show()
-                self.frames_rendered += rendered
-            except Exception:
-                log.exception("drawing failed; the frame is skipped")
-            finally:
-                self._shown.set()
-
-        self.loop.post(run)
+        try:
+            self.frames_rendered += self.show(frame)
+        except Exception:
+            log.exception("drawing failed; the frame is skipped")

@@ -9,8 +9,10 @@ also disabled). That sync runs only when no command is waiting, so it never undo
 user's change on its way to the physics thread.
 
 Threads: the callbacks are coroutines, so viser runs them on its event loop, the one
-thread that may write to viser (app/web/server.py). The physics thread reads a frame from the
-task between steps (`read`, `read_plots`) and the loop shows it.
+thread that may write to viser (app/web/server.py). The simulation (a physics thread or a
+worker process) reads a frame of data from the task between steps
+(`app.runtime.frames.FrameReader`) and the loop shows it (`show`, `show_plots`). The task
+given to the panel is read only to build it (first values, status lines, gizmo poses).
 """
 
 from __future__ import annotations
@@ -24,18 +26,17 @@ import viser
 from viser.uplot import Scale
 from viser.uplot import Series as UplotSeries
 
-from app.core.overlays import Gizmo, Plot, Polyline, Slab, Sphere, Status, clipped, steady_y_range
+from app.core.overlays import Gizmo, Plot, Polyline, Slab, Sphere, Status
 from app.core.parameters import Action, Choice, Flag, Number, finite_pose
 from app.core.scene import Scene
 from app.core.task import Task
 from app.runtime import commands as cmd
+from app.runtime.frames import PanelData, PlotData
 from controllers.so3 import matrix_quaternion
 
 Submit = Callable[[Any, Callable[[], cmd.Command]], bool]
 Notify = Callable[[Any, str, str], None]
 
-PLOT_POINTS = 400
-"""Samples sent per plot update (ours: about one per pixel of the panel's plot width)."""
 PLOT_TIME_LABEL = "t − now (s)"
 """The plots' x axis: seconds before the newest sample, so that the axis is fixed."""
 
@@ -72,8 +73,6 @@ class ScenePanel:
         decides it."""
         self.buttons: dict[str, Any] = {}
         self.plots: dict[str, tuple[Plot, Any]] = {}
-        self._plot_axes: dict[str, tuple[float, tuple[float, float]]] = {}
-        """The (window, y range) each plot should show (physics thread)."""
         self._plot_axes_sent: dict[str, tuple[float, tuple[float, float]]] = {}
         """The (window, y range) each plot's last scales message carried (event loop)."""
         self.removed = False
@@ -141,7 +140,7 @@ class ScenePanel:
 
     def _on_action(self, action: Action):
         async def clicked(event: viser.GuiEvent) -> None:
-            self._submit(event, lambda: cmd.SceneCall(action, self.scene.name))
+            self._submit(event, lambda: cmd.PressAction(self.scene.name, action.label))
 
         return clicked
 
@@ -187,16 +186,19 @@ class ScenePanel:
                 self._dragging.add(gizmo.name)
             elif phase == "end":
                 self._dragging.discard(gizmo.name)
+            position, wxyz = event.target.position, event.target.wxyz
             try:
-                position, rotation = finite_pose(event.target.position, event.target.wxyz, "gizmo")
+                finite_pose(position, wxyz, "gizmo")
             except ValueError as error:
                 self._notify(event.client, "Invalid input", f"{gizmo.name}: {error}")
                 return
-
-            def move(task: Task) -> None:
-                gizmo.move(task, position, rotation)
-
-            self._submit(event, lambda: cmd.SceneCall(move, self.scene.name))
+            self._submit(
+                event,
+                lambda: cmd.MoveGizmo(
+                    self.scene.name, gizmo.name, tuple(map(float, position)),
+                    tuple(map(float, wxyz)),
+                ),
+            )  # fmt: skip
 
         return moved
 
@@ -213,73 +215,35 @@ class ScenePanel:
         )
 
     # -- refresh from the task ---------------------------------------------------------------------
-    def read(self, task: Task) -> Callable[[bool], None]:
-        """Everything the panel shows, read from the task now (on the physics thread, between
-        steps); the returned function puts it on the viser handles (on viser's event loop):
-        overlays and status always, widgets and gizmos when its argument ``quiet`` says no
-        command is waiting."""
-        status = [(handle, overlay.text(task)) for overlay, handle in self._status]
-        markers = []
-        for sphere, handle in self._markers:
-            position = sphere.position(task)
-            position = None if position is None else tuple(float(x) for x in position)
-            color = sphere.color_of(task) if position is not None and sphere.color_of else None
-            markers.append((handle, position, color))
-        lines = []
-        for line, handle in self._lines:
-            points = line.points(task)
-            segments = colors = None
-            if points is not None and len(points) > 1:
-                segments = np.stack([points[:-1], points[1:]], axis=1)
-                if line.color_of is not None:
-                    color = np.array(line.color_of(task), dtype=np.uint8)
-                    colors = np.broadcast_to(color, segments.shape).copy()
-            lines.append((handle, segments, colors))
-        slabs = []
-        for slab, handle in self._slabs:
-            pose = slab.pose(task)
+    def show(self, data: PanelData, quiet: bool) -> None:
+        """Put a frame's panel data on the viser handles (on viser's event loop): overlays
+        and status always, widgets and gizmos when ``quiet`` says no command is waiting."""
+        if self.removed:
+            return
+        for (_, handle), text in zip(self._status, data.status, strict=True):
+            handle.content = text
+        for (_, handle), (position, color) in zip(self._markers, data.markers, strict=True):
+            handle.visible = position is not None
+            if position is not None:
+                handle.position = position
+                if color is not None:
+                    handle.color = color
+        for (_, handle), (segments, colors) in zip(self._lines, data.lines, strict=True):
+            handle.visible = segments is not None
+            if segments is not None:
+                handle.points = segments
+                if colors is not None:
+                    handle.colors = colors
+        for (_, handle), pose in zip(self._slabs, data.slabs, strict=True):
+            handle.visible = pose is not None
             if pose is not None:
-                centre, rotation, dimensions = pose
-                pose = (tuple(centre), tuple(matrix_quaternion(rotation)), tuple(dimensions))
-            slabs.append((handle, pose))
-        table = self.scene.table
-        widgets = [
-            (entry, self.widgets[entry.key], entry.get(task), table.decided(task, entry.key))
-            for entry in table
-        ]  # fmt: skip
-        gizmos = []
-        for name, (gizmo, handle) in self.gizmos.items():
-            position, rotation = gizmo.pose(task)
-            gizmos.append((name, handle, np.array(position), matrix_quaternion(rotation)))
+                handle.position, handle.wxyz, handle.dimensions = pose
+        if quiet:
+            self._sync(data)
 
-        def show(quiet: bool) -> None:
-            if self.removed:
-                return
-            for handle, text in status:
-                handle.content = text
-            for handle, position, color in markers:
-                handle.visible = position is not None
-                if position is not None:
-                    handle.position = position
-                    if color is not None:
-                        handle.color = color
-            for handle, segments, colors in lines:
-                handle.visible = segments is not None
-                if segments is not None:
-                    handle.points = segments
-                    if colors is not None:
-                        handle.colors = colors
-            for handle, pose in slabs:
-                handle.visible = pose is not None
-                if pose is not None:
-                    handle.position, handle.wxyz, handle.dimensions = pose
-            if quiet:
-                self._sync(widgets, gizmos)
-
-        return show
-
-    def _sync(self, widgets, gizmos) -> None:
-        for entry, handle, value, decided in widgets:
+    def _sync(self, data: PanelData) -> None:
+        for entry, (value, decided) in zip(self.scene.table, data.widgets, strict=True):
+            handle = self.widgets[entry.key]
             if not _same(handle.value, value):
                 handle.value = bool(value) if isinstance(entry, Flag) else value
             handle.disabled = decided is not None
@@ -292,7 +256,9 @@ class ScenePanel:
                         box.value = value
                     if box.hint != decided:
                         box.hint = decided
-        for name, handle, position, wxyz in gizmos:
+        for (name, (_, handle)), (position, wxyz) in zip(
+            self.gizmos.items(), data.gizmos, strict=True
+        ):
             if name in self._dragging:
                 continue
             if np.abs(np.asarray(handle.position) - position).max() > 1e-6 or (
@@ -301,55 +267,29 @@ class ScenePanel:
             ):  # fmt: skip
                 handle.position, handle.wxyz = tuple(position), tuple(wxyz)
 
-    def read_plots(self, task: Task, window: float) -> Callable[[], None]:
-        """The last ``window`` seconds of each plot, decimated to about PLOT_POINTS, read now;
-        the returned function sends them (as `read`): the data, and the scales only when the
-        window or the y axis changed (`steady_y_range`).
+    def show_plots(self, plots: list[PlotData]) -> None:
+        """Send a frame's plot series (`app.runtime.frames.FrameReader.read_plots`): the
+        data, and the scales only when the window or the y axis changed.
 
-        Why: viser's uPlot component (viser 1.1.1, client/src/components/UplotComponent.tsx)
-        keeps an auto-scaled x axis *relative* to the data's x extent, in an effect on
-        [xMin, xMax] whose cleanup reads the x scale uPlot has just been told to set. With
-        updates arriving faster than the browser redraws (10/s and more in headless
-        Chromium, measured), the x window drifted off the data (x scale [1.85, 2.85] with
-        the data in [15.2, 20.2]): the canvas showed its axes and no line, whatever the
-        rate of scales messages. With a fixed x range (time before the newest sample, in
-        [-window, 0]; viser pins a tuple range and skips that effect), three plots drew
-        their lines at 5, 10 and 30 updates/s, data alone or with new scales (~1190 line
-        pixels each). The plots are still sent at the server's PLOT_HZ, below the frame
-        rate; a y axis that changes rarely spares the client's option rebuilds."""
-        updates = []
-        histories: dict[Callable, np.ndarray] = {}  # plots of one history read it once
-        for plot, handle in self.plots.values():
-            if plot.history not in histories:
-                histories[plot.history] = plot.history(task)
-            data = histories[plot.history]
-            if len(data) == 0:
-                continue
-            data = data[data[:, 0] >= data[-1, 0] - window]
-            data = data[:: max(1, len(data) // PLOT_POINTS)]
-            columns = [clipped(plot, data[:, s.column]) for s in plot.series]
-            previous = self._plot_axes.get(plot.key)
-            y_range = steady_y_range(
-                plot, np.concatenate(columns), None if previous is None else previous[1]
-            )
-            self._plot_axes[plot.key] = (window, y_range)
-            # A non-finite sample is drawn at 0 (uPlot's paths take no NaN).
-            series = (
-                data[:, 0] - data[-1, 0],
-                *(np.where(np.isfinite(c), c, 0.0) for c in columns),
-            )
-            updates.append((plot.key, handle, series, (window, y_range)))
-
-        def show() -> None:
-            if self.removed:
-                return
-            for key, handle, series, axes in updates:
-                handle.data = series
-                if self._plot_axes_sent.get(key) != axes:
-                    handle.scales = _plot_scales(*axes)
-                    self._plot_axes_sent[key] = axes
-
-        return show
+        Why a fixed x range: viser's uPlot component (viser 1.1.1,
+        client/src/components/UplotComponent.tsx) keeps an auto-scaled x axis *relative* to
+        the data's x extent, in an effect on [xMin, xMax] whose cleanup reads the x scale
+        uPlot has just been told to set. With updates arriving faster than the browser
+        redraws (10/s and more in headless Chromium, measured), the x window drifted off the
+        data (x scale [1.85, 2.85] with the data in [15.2, 20.2]): the canvas showed its axes
+        and no line, whatever the rate of scales messages. With a fixed x range (time before
+        the newest sample, in [-window, 0]; viser pins a tuple range and skips that effect),
+        three plots drew their lines at 5, 10 and 30 updates/s, data alone or with new
+        scales (~1190 line pixels each). The plots are still sent at PLOT_HZ, below the
+        frame rate; a y axis that changes rarely spares the client's option rebuilds."""
+        if self.removed:
+            return
+        for update in plots:
+            handle = self.plots[update.key][1]
+            handle.data = update.series
+            if self._plot_axes_sent.get(update.key) != update.axes:
+                handle.scales = _plot_scales(*update.axes)
+                self._plot_axes_sent[update.key] = update.axes
 
     def retire(self) -> viser.GuiFolderHandle:
         """Stop updating the panel and hide its folder (on the event loop; frames read before

@@ -5,6 +5,7 @@ mjviser converts the MuJoCo model to batched viser meshes and updates their pose
 moving body's meshes accept a left-drag, which becomes a spring from the grabbed point to
 the pointer. The scene's panel (`app.web.panel`) is built from the scene's parameter table
 and overlays; a scene with a side-by-side comparison gets its view (`app.web.side_by_side`).
+What it shows comes as data (`app.runtime.frames.Poses`, read where the task lives).
 """
 
 from __future__ import annotations
@@ -16,10 +17,11 @@ import viser
 from mjviser import ViserMujocoScene
 
 from app.core.scene import Scene
+from app.core.side_by_side import SideBySide
 from app.core.task import Task
 from app.registry import SIDE_BY_SIDE
 from app.runtime import commands as cmd
-from app.runtime.demo_app import DemoApp
+from app.runtime.frames import Poses
 from app.web.event_loop import LoopCalls
 from app.web.panel import ScenePanel, Submit
 from app.web.presenter import WATCHING, PresenterAccess
@@ -34,11 +36,17 @@ class SceneView:
         server: viser.ViserServer,
         loop: LoopCalls,
         access: PresenterAccess,
-        app: DemoApp,
+        send: Callable[[cmd.Command], None],
         submit: Submit,
+        clock: Callable[[], float],
+        comparison_result: Callable[[], SideBySide | str],
     ) -> None:
-        self.server, self.loop, self.access, self.app = server, loop, access, app
-        self._submit = submit
+        """``send`` hands a command to the simulation (a ValueError if it cannot go);
+        ``submit`` builds one from a user's input (`app.web.panel.Submit`);
+        ``comparison_result`` is the shown scene's latest side-by-side result."""
+        self.server, self.loop, self.access = server, loop, access
+        self._send, self._submit, self.clock = send, submit, clock
+        self.comparison_result = comparison_result
         self.mj_scene: ViserMujocoScene | None = None
         self.panel: ScenePanel | None = None
         self.side_by_side: SideBySideView | None = None
@@ -55,8 +63,9 @@ class SceneView:
         frame; one scene later every browser has drawn many."""
 
     def show(self, scene: Scene, task: Task) -> None:
-        """(Re)build the 3-D scene and the scene's panel (on the loop, in one message); the
-        previous panel is retired (`_retired`)."""
+        """(Re)build the 3-D scene and the scene's panel from ``task`` (the live one, or one
+        built for its description: `app.runtime.worker.WorkerLink.scene_task`) (on the loop,
+        in one message); the previous panel is retired (`_retired`)."""
         self.server.scene.reset()
         for folder in self._retired:
             folder.remove()
@@ -82,8 +91,9 @@ class SceneView:
         comparison = SIDE_BY_SIDE.get(scene.name)
         if comparison is not None:
             self.side_by_side = SideBySideView(
-                self.server, comparison, scene.name, task, self.app.clock, self._submit
-            )
+                self.server, comparison, scene.name, task, self.clock, self._submit,
+                self.comparison_result,
+            )  # fmt: skip
         self.mj_scene.update_from_mjdata(task.sim.data)
 
     def _make_bodies_draggable(self, mj_scene: ViserMujocoScene) -> None:
@@ -100,38 +110,21 @@ class SceneView:
                 try:
                     if event.phase == "start":
                         index = (event.instance_index or 0) % len(body_ids)
-                        self.app.submit(
+                        self._send(
                             cmd.Grab(body_ids[index], tuple(event.start_position), event.client_id)
                         )
                     elif event.phase == "update":
-                        self.app.submit(cmd.DragTo(tuple(event.end_position)))
+                        self._send(cmd.DragTo(tuple(event.end_position)))
                     else:
-                        self.app.submit(cmd.Release(client_id=event.client_id))
+                        self._send(cmd.Release(client_id=event.client_id))
                 except ValueError as error:
                     self.loop.notify(event.client, "Invalid drag", str(error))
 
-    def read(self, task: Task) -> Callable[[], None]:
-        """The poses, the spring and the panel now (physics thread, between steps: copies);
-        the returned function shows them (loop)."""
-        mj_scene, spring_line, panel = self.mj_scene, self._spring_line, self.panel
-        assert mj_scene is not None and spring_line is not None and panel is not None
-        data, model = task.sim.data, task.sim.model
-        xpos, xmat = data.xpos.copy()[None], data.xmat.reshape(-1, 3, 3).copy()[None]
-        mocap = (data.mocap_pos.copy()[None], data.mocap_quat.copy()[None]) if model.nmocap else ()
-        grab = task.sim.grab_point()
-        spring = None
-        if grab is not None:
-            assert task.sim.spring is not None
-            spring = np.array([[grab, task.sim.spring.target]])
-        show_panel = panel.read(task)
-
-        def show() -> None:
-            if panel.removed:  # read before a scene switch: its nodes are gone, its panel retired
-                return
-            mj_scene.update_from_arrays(xpos, xmat, *mocap)
-            if spring is not None:
-                spring_line.points = spring
-            spring_line.visible = spring is not None
-            show_panel(self.app.commands.empty())  # on the loop: no callback in between
-
-        return show
+    def show_poses(self, poses: Poses) -> None:
+        """The bodies' poses and the spring (on the loop)."""
+        mj_scene, spring_line = self.mj_scene, self._spring_line
+        assert mj_scene is not None and spring_line is not None
+        mj_scene.update_from_arrays(poses.xpos, poses.xmat, *poses.mocap)
+        if poses.spring is not None:
+            spring_line.points = poses.spring
+        spring_line.visible = poses.spring is not None

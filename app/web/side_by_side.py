@@ -15,7 +15,9 @@ copy of the scene's model under a node of its own (`_UnderNode`); the second lan
 the world body's floor (the first lane's floor carries both).
 
 Threads: everything here runs on viser's event loop (the playback is a task on it, which
-polls the comparison's result at RENDER_HZ); the comparison's runs happen elsewhere.
+polls the comparison's latest result at RENDER_HZ: ``result``, what the simulation last said,
+`app.runtime.physics_loop.SimulationListener.comparison`); the comparison's runs happen
+where the simulation runs.
 """
 
 from __future__ import annotations
@@ -32,14 +34,13 @@ from mjviser import ViserMujocoScene
 from app.core.side_by_side import SPEEDS, Comparison, SideBySide
 from app.core.task import CameraPreset, Task
 from app.runtime import commands as cmd
+from app.runtime.frames import RENDER_HZ
 from app.web.panel import Submit
 
 ROOT = "/side_by_side"
 AWAY = (0.0, -20.0, 0.0)
 """m from the live scene to the first lane (ours: the live floor is 12 m square, so the two
 floors do not overlap)."""
-RENDER_HZ = 30.0
-"""Poses sent per second while playing (the live scene's rate, `app.web.server`)."""
 LABEL_STEP = 0.09
 """m between the stacked figure labels under a lane (ours: one line of screen text)."""
 PANEL_PX = 335.0
@@ -102,11 +103,14 @@ class SideBySideView:
         task: Task,
         clock: Callable[[], float],
         submit: Submit,
+        result: Callable[[], SideBySide | str],
     ) -> None:
+        """``task``: the scene's (live or description) task, for its model and cameras."""
         self.server, self.comparison, self.task, self.clock = server, comparison, task, clock
+        self.result = result
         self.model = copy.deepcopy(task.sim.model)  # mjviser rescales its model's visuals
         self.data = mujoco.MjData(self.model)
-        self.shown: SideBySide | str = comparison.result(task)
+        self.shown: SideBySide | str = result()
         """The comparison drawn (or the status shown) now."""
         self.lanes: list[ViserMujocoScene] = []
         self.lane_frames: list[viser.FrameHandle] = []
@@ -126,7 +130,7 @@ class SideBySideView:
         @self.start.on_click
         async def _(event: viser.GuiEvent) -> None:
             # Watchers are refused and a refusal told by the submitter (the panel's rule).
-            submit(event, lambda: cmd.SceneCall(comparison.start, scene_name))
+            submit(event, lambda: cmd.StartComparison(scene_name))
 
         @self.again.on_click
         async def _(event: viser.GuiEvent) -> None:
@@ -171,7 +175,7 @@ class SideBySideView:
 
     def tick(self) -> None:
         """Show a new result if one came, and the frame due now."""
-        result = self.comparison.result(self.task)
+        result = self.result()
         if result is not self.shown:
             self.shown = result
             self.text.content = self._status_text()

@@ -12,6 +12,7 @@ from app.recording.screencast import ScriptPlayer, parse_script
 from app.registry import SCENES
 from app.runtime import commands as cmd
 from app.runtime.demo_app import MAX_ERRORS_KEPT, DemoApp
+from app.runtime.frames import FrameReader
 from app.runtime.pacing import STEP_SIZES
 from app.web.panel import ScenePanel
 from app.web.server import PLOT_WINDOWS
@@ -146,9 +147,9 @@ def test_the_plot_window_selects_how_much_history_is_shown() -> None:
         panel = ScenePanel(server, scene, task, lambda event, make: True, lambda *a: None)
         for _ in range(round(6.0 / task.sim.control_dt)):
             task.sim.step()
-        spans = {}
+        spans, reader = {}, FrameReader(scene)
         for label, seconds in PLOT_WINDOWS.items():
-            panel.read_plots(task, seconds)()
+            panel.show_plots(reader.read_plots(task, seconds))
             t = panel.plots["distance"][1].data[0]
             spans[label] = t[-1] - t[0]
         assert spans["2 s"] == pytest.approx(2.0, abs=0.05)

@@ -108,13 +108,15 @@ def test_a_client_that_disconnects_mid_drag_releases_the_spring(server) -> None:
 
 
 def test_record_button_offers_the_live_session_as_an_mp4(server, client) -> None:
+    live = server.app.recording
     client.click(server.record.button)
-    assert wait_for(lambda: server.record.recorder is not None)
+    assert wait_for(lambda: live.recorder is not None)
     assert wait_for(lambda: server.record.button.label == "Stop recording")
-    assert wait_for(lambda: len(server.record.recorder.frames) >= 10)
+    assert wait_for(lambda: len(live.recorder.frames) >= 10)
     client.click(server.record.button)
-    assert wait_for(lambda: server.record.recorder is None)
-    assert server.record.last_recording[4:8] == b"ftyp"  # an MP4 file
+    assert wait_for(lambda: live.recorder is None)
+    # An MP4 file, once the loop has heard of it.
+    assert wait_for(lambda: server.record.last_recording[4:8] == b"ftyp")
     # The loop relabels the button after the encoding (a loaded machine took longer).
     assert wait_for(lambda: server.record.button.label == "Record")
 

@@ -91,10 +91,10 @@ def test_every_viser_write_happens_on_the_event_loop(pushes: Pushes) -> None:
         demo.app.submit(Failing())
         assert wait_for(lambda: any("a bug in a command" in m for m in notifications(student)))
         presenter.click(demo.record.button)
-        record = demo.record
-        assert wait_for(lambda: record.recorder is not None and len(record.recorder.frames) >= 3)
+        live = demo.app.recording
+        assert wait_for(lambda: live.recorder is not None and len(live.recorder.frames) >= 3)
         presenter.click(demo.record.button)
-        assert wait_for(lambda: demo.record.recorder is None)
+        assert wait_for(lambda: live.recorder is None)
         presenter.set_gui_value(demo.scene_selector, "reach")
         assert wait_for(lambda: demo.app.scene.name == "reach")
         frames = demo.pump.frames_rendered
