@@ -35,10 +35,14 @@ its arm and a bounced-out object flies off by tens of cm, so one lane's throw st
 the two arms; seen from the side, both flights cross the picture)."""
 AFTERMATH = 0.4
 """s of simulated time kept after a throw is judged (ours: where the object went)."""
-CAMERA_OFFSET = (0.0, -3.6, 0.7)
-"""m from the lanes' middle: from the side, a little above the hands (ours, framed by eye:
-both arms, both flights and the labels under and above the arms in one view, with a margin
-left of the first arm once the browser moves the view clear of its panel)."""
+LANE_MIDDLE = (0.4, 0.0, 0.3)
+"""m from the soft arm's base to the middle of its lane (ours: between the arm, whose hand
+ends up to ~0.9 m behind its base after a bounce, and its throw's start 1.5-2 m in front);
+the view's centre is half a lane spacing further along x."""
+CAMERA_OFFSET = (0.0, -3.8, 1.6)
+"""m from the view's centre: from the side and above the hands, so that the floor, not the
+sky, is behind the arms (ours, framed on Chromium screenshots at 1280 x 800: both arms, both
+flights and the labels above and under the arms, clear of the panel and of the edges)."""
 
 
 def verdict(row: dict[str, Any]) -> str:
@@ -86,7 +90,7 @@ def soft_vs_hard(
     speed = float(np.linalg.norm(throw.velocity))
     distance = float(np.linalg.norm((np.asarray(throw.position) - base)[:2]))
     offset = (LANE_SPACING, 0.0, 0.0)
-    middle = base + np.array([0.9, 0.0, 0.3]) + 0.5 * np.asarray(offset)
+    middle = base + np.asarray(LANE_MIDDLE) + 0.5 * np.asarray(offset)
     return SideBySide(
         scene="catch",
         caption=(

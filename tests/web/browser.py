@@ -248,32 +248,42 @@ class BrowserPage:
         self, shows: list[Callable[[bool], None]], timeout: float = 60.0
     ) -> list[tuple[int, int, int, int] | None]:
         """(left, top, right, bottom), px, for each of ``shows``: where the page draws what
-        ``show(True)`` shows and ``show(False)`` hides (scene nodes; the page must be still
-        otherwise). Hidden one after the other, each compared with the picture before it,
-        then all shown again; measured with the control panel and notifications hidden, so
-        that what they would cover counts. None where nothing is drawn."""
+        ``show(True)`` shows and ``show(False)`` hides (scene nodes, changed in one atomic
+        message; the page must be still otherwise). Hidden one after the other, each
+        compared with the picture before it, then all shown again; measured with the control
+        panel and notifications hidden, so that what they would cover counts. None where
+        nothing is drawn."""
+        server = self.demo.server
         self.page.evaluate(OVERLAYS_HIDDEN, True)
         boxes = []
         try:
             shown = before = self.still_screenshot(timeout)
             for show in shows:
-                show(False)
-                assert self.wait_for(
-                    lambda before=before: not np.array_equal(self.screenshot(), before),
-                    timeout,
-                    poll=0.3,
-                ), "hiding it changed nothing on the page"
-                after = self.still_screenshot(timeout)
+                with server.atomic():  # the page applies the change in one frame
+                    show(False)
+                after = self._next_screenshot(
+                    lambda shot, before=before: not np.array_equal(shot, before), timeout
+                )
                 boxes.append(_changed_box(before, after))
                 before = after
-            for show in shows:
-                show(True)
-            assert self.wait_for(
-                lambda: np.array_equal(self.screenshot(), shown), timeout, poll=0.3
-            ), "showing them again did not give the same picture"
+            with server.atomic():
+                for show in shows:
+                    show(True)
+            self._next_screenshot(lambda shot: np.array_equal(shot, shown), timeout)
         finally:
             self.page.evaluate(OVERLAYS_HIDDEN, False)
         return boxes
+
+    def _next_screenshot(self, wanted: Callable[[np.ndarray], bool], timeout: float) -> np.ndarray:
+        """The first screenshot that is ``wanted``."""
+        shot: list[np.ndarray] = []
+
+        def came() -> bool:
+            shot[:] = [self.screenshot()]
+            return wanted(shot[0])
+
+        assert self.wait_for(came, timeout, poll=0.3), "the page did not draw the change"
+        return shot[0]
 
     def panel_settled(self) -> bool:
         """The control panel stands in the page's top-right corner (after a resize, viser's

@@ -5,8 +5,8 @@ scene's runs, the side-by-side views' figures) that fit the panel, and the side-
 lanes' labels, verdicts and figures stand in the part of the 3-D view the panel leaves open.
 
 One server and one page for the module: the catch scene (a throw, then its Soft vs hard),
-then the contact scene (its runs, then its Modulated vs M = I); each size is the same page
-resized."""
+then the contact scene (its runs, while its Modulated vs M = I runs elsewhere); each size is
+the same page resized."""
 
 from __future__ import annotations
 
@@ -30,6 +30,9 @@ RUN_TIMEOUT = 240.0
 time on a loaded 2-core machine)."""
 COMPARISON_TIMEOUT = 300.0
 """s to wait for a comparison's two headless runs (ours: a loaded 2-core machine)."""
+DPR = 0.5
+"""3-D canvas pixels per CSS px (ours: labels keep their size in CSS px, which is what the
+checks read, and software WebGL draws a quarter of the pixels)."""
 MARGIN = 2
 """px a label keeps from the open view's edges (ours: a label cut at an edge ends there)."""
 
@@ -39,7 +42,7 @@ def demo_page(chromium: Any) -> Iterator[BrowserPage]:
     """The module's server (catch scene, playing) and page."""
     demo = DemoServer(scene="catch", port=0).start()
     try:
-        page = BrowserPage.open(chromium, demo)
+        page = BrowserPage.open(chromium, demo, dpr=DPR)
         try:
             yield page
         finally:
@@ -60,13 +63,17 @@ def _at_each_size(page: BrowserPage) -> Iterator[dict]:
         page.page.set_viewport_size(VIEWPORT)
 
 
-def _compare(page: BrowserPage) -> SideBySide:
-    """Press the scene's side-by-side button; its comparison, once shown."""
+def _press_compare(page: BrowserPage) -> None:
+    """Press the scene's side-by-side button (its two runs go on elsewhere)."""
+    label = page.demo.scene_view.side_by_side.comparison.label
+    page.page.get_by_role("button", name=label, exact=True).click(timeout=CLICK_TIMEOUT * 1000)
+
+
+def _compared(page: BrowserPage) -> SideBySide:
+    """The comparison pressed, once shown."""
     view = page.demo.scene_view.side_by_side
-    page.page.get_by_role("button", name=view.comparison.label, exact=True).click(
-        timeout=CLICK_TIMEOUT * 1000
-    )
-    assert page.wait_for(lambda: isinstance(view.shown, SideBySide), COMPARISON_TIMEOUT), view.shown
+    shown = page.wait_for(lambda: isinstance(view.shown, SideBySide), COMPARISON_TIMEOUT)
+    assert shown, view.shown
     return view.shown
 
 
@@ -78,7 +85,8 @@ def soft_vs_hard(demo_page: BrowserPage) -> BrowserPage:
         page.select_scene("catch")
     page.page.get_by_role("button", name="Throw", exact=True).click(timeout=CLICK_TIMEOUT * 1000)
     assert page.wait_for(lambda: demo.task.last_row is not None, timeout=120.0)
-    _compare(page)
+    _press_compare(page)
+    _compared(page)
     return page
 
 
@@ -152,10 +160,12 @@ def test_soft_vs_hard_labels_stand_in_the_open_view(soft_vs_hard: BrowserPage) -
 
 @pytest.fixture(scope="module")
 def contact_page(demo_page: BrowserPage) -> BrowserPage:
-    """The module's page on the contact scene, playing."""
+    """The module's page on the contact scene, playing, its Modulated vs M = I pressed (its
+    two trials run in their worker process while the live runs go on)."""
     if demo_page.demo.app.scene.name != "contact":
         demo_page.select_scene("contact")
     assert demo_page.demo.app.state is State.RUNNING, "the runs need the simulation running"
+    _press_compare(demo_page)
     return demo_page
 
 
@@ -183,7 +193,7 @@ def test_contact_runs_are_filed_by_mode_in_a_table_that_fits(contact_page: Brows
 
 
 def test_modulated_vs_identity_labels_stand_in_the_open_view(contact_page: BrowserPage) -> None:
-    _compare(contact_page)
+    _compared(contact_page)
     _labels_stand_in_the_open_view(contact_page)
     for viewport in _at_each_size(contact_page):
         assert contact_page.tables_that_do_not_fit() == [], viewport
