@@ -5,12 +5,13 @@ at 1280 x 800, and for each scene: switches to it, presses the scene's own butto
 the same commands the page sends), pauses at the scene's telling moment (`MOMENTS`), brings
 the scene's plots into the panel's view, and writes ``<out>/<scene>.png`` (a dash in a
 scene's name becomes an underscore, the README's names). The camera is each scene's default
-view, as a new user sees it.
+view, as a new user sees it. Each picture is reduced to PNG_COLOURS colours.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import io
 import shutil
 import time
 from collections.abc import Callable, Sequence
@@ -18,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from PIL import Image
 
 from app.registry import SCENES
 from app.runtime import commands as cmd
@@ -41,18 +43,22 @@ MOMENT_WALL_TIMEOUT = 900.0
 simulation far below real time)."""
 SETTLE_FRAMES = 15
 """Frames sent after the pause before the picture (ours: the browser has drawn the last)."""
+PNG_COLOURS = 256
+"""Colours a picture is reduced to (ours: a README picture stays near 100 kB instead of
+300 kB; the page's flat panel and shaded meshes show no banding at 256)."""
 
 
 @dataclasses.dataclass(frozen=True)
 class Moment:
     """A scene's telling moment: the buttons' actions pressed in order at the start, then
     the simulation paused as soon as ``reached(task)`` holds (or after ``timeout``
-    simulated seconds)."""
+    simulated seconds), played at ``speed`` times real time meanwhile."""
 
     actions: tuple[str, ...]
     reached: Callable[[Any], bool]
     timeout: float
     what: str
+    speed: float = 1.0
 
 
 def _history(task: Any) -> np.ndarray:
@@ -89,7 +95,9 @@ def _box_between_the_hands(task: Any) -> bool:
 
 MOMENTS: dict[str, Moment] = {
     "reach": Moment(("target_demo",), lambda task: task.sim.time > 1.2, 3.0, "the hand on its way"),
-    "catch": Moment(("throw",), _ball_near_the_hand, 4.0, "a throw in flight"),
+    # In slow motion (the speed slider's 0.25): the last 40 cm of a throw take ~0.1 s, less
+    # than a loaded machine's polls, which at 1x found the throw over.
+    "catch": Moment(("throw",), _ball_near_the_hand, 4.0, "a throw in flight", 0.25),
     "contact": Moment((), _tool_on_the_board, 8.0, "the tool on the board"),
     "dual-reach": Moment(("swap",), _arms_passing, 8.0, "the arms passing each other"),
     "dual": Moment(("walk_in",), _box_between_the_hands, 12.0, "the box between the hands"),
@@ -124,10 +132,6 @@ def _press(demo: DemoServer, name: str, action: str) -> None:
 
 
 def _scene_is_drawn(png: bytes) -> bool:
-    import io
-
-    from PIL import Image
-
     image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
     h, w = image.shape[:2]
     middle = image[int(0.3 * h) : int(0.9 * h), int(0.3 * w) : int(0.7 * w)]
@@ -170,12 +174,20 @@ def take(out: Path, scenes: Sequence[str] = tuple(SCENES), seed: int = 0) -> lis
     return written
 
 
-def _picture(page: Any, demo: DemoServer, name: str, out: Path) -> Path:
-    moment = MOMENTS[name]
+def _shown(demo: DemoServer) -> bool:
+    """The browser's view shows the live task (its panel and side-by-side view built)."""
+    view = demo.scene_view.side_by_side
+    return demo.panel is not None and (view is None or view.task is demo.task)
+
+
+def _reach(page: Any, demo: DemoServer, name: str, moment: Moment) -> None:
+    """A fresh task of scene ``name``, playing, its actions pressed, at its moment."""
+    old = demo.task
     demo.app.submit(cmd.LoadScene(name))  # a fresh task (a scene change builds a new one)
-    _wait(page, lambda: demo.app.scene.name == name and demo.panel is not None, 60, name)
+    _wait(page, lambda: demo.task is not old and _shown(demo), 60, name)
     title = SCENES[name].title
     _wait(page, lambda: page.get_by_text(title, exact=True).count() > 0, 60, f"{name}'s panel")
+    demo.app.submit(cmd.SetSpeed(moment.speed))
     demo.app.submit(cmd.Play())
     for action in moment.actions:
         _press(demo, name, action)
@@ -186,20 +198,31 @@ def _picture(page: Any, demo: DemoServer, name: str, out: Path) -> Path:
         MOMENT_WALL_TIMEOUT,
         f"{name}: {moment.what}",
     )
+
+
+def _snap(page: Any, demo: DemoServer, path: Path, shown_in_panel: Any) -> None:
+    """Pause, close the notifications, bring ``shown_in_panel`` (a locator) into the panel's
+    view, and write the page's picture once the browser has drawn the last frames."""
     demo.app.submit(cmd.Pause())
-    _wait(page, lambda: demo.app.state is not State.RUNNING, 30, f"{name} paused")
+    _wait(page, lambda: demo.app.state is not State.RUNNING, 30, "paused")
     # Notifications (viser's "Software WebGL rendering detected" in headless Chromium) are
     # not part of the demo: closed before the picture.
     page.evaluate(
         "() => document.querySelectorAll('.mantine-Notification-closeButton')"
         ".forEach((button) => button.click())"
     )
-    canvases = page.locator(".uplot-container canvas")
-    if canvases.count() > 0:
-        canvases.first.scroll_into_view_if_needed()
+    if shown_in_panel.count() > 0:  # (the page's own scroll: playwright's waits for a still page)
+        shown_in_panel.first.evaluate("(element) => element.scrollIntoView({block: 'center'})")
     shown = demo.pump.frames_rendered
     _wait(page, lambda: demo.pump.frames_rendered > shown + SETTLE_FRAMES, 60, "frames")
+    png = page.screenshot(timeout=FIRST_FRAME_TIMEOUT * 1000)
+    Image.open(io.BytesIO(png)).convert("RGB").quantize(PNG_COLOURS).save(path, optimize=True)
+
+
+def _picture(page: Any, demo: DemoServer, name: str, out: Path) -> Path:
+    moment = MOMENTS[name]
+    _reach(page, demo, name, moment)
     path = out / f"{name.replace('-', '_')}.png"
-    path.write_bytes(page.screenshot(timeout=FIRST_FRAME_TIMEOUT * 1000))
+    _snap(page, demo, path, page.locator(".uplot-container canvas"))
     print(f"screenshots: {path} ({moment.what}, t = {demo.task.sim.time:.2f} s)")
     return path
