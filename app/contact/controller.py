@@ -241,11 +241,13 @@ class ContactController:
         return {b for b in range(self.model.nbody) if self.model.body(b).name.startswith(prefix)}
 
     def set_params(self, params: ContactParams) -> None:
+        """Take ``params``; a set Proposition 2 refuses (ValueError) changes nothing."""
+        limits_modulation = self._modulation_from_limits(params)
         if not self.filed and params.modulated != self.run_modulated:
             self.switched = True  # this run is no longer one mode's: it is not filed
         self.params = params
         self._draw_offset()
-        self._limits_modulation = self._modulation_from_limits()
+        self._limits_modulation = limits_modulation
 
     def _draw_offset(self) -> None:
         # η > 0: the board is believed η above where it is; "above" draws the board nearer.
@@ -273,7 +275,7 @@ class ContactController:
         self.run_modulated = self.params.modulated
         self.switched = False
         self.filed = False
-        self._limits_modulation = self._modulation_from_limits()
+        self._limits_modulation = self._modulation_from_limits(self.params)
 
     def restart(self, q0: np.ndarray) -> None:
         """Run again: keep this run's figures in `last_runs`, put the arm at rest at ``q0``
@@ -332,9 +334,9 @@ class ContactController:
         """x^c and x^l on the board as perceived (shifted with it along the normal)."""
         return self.geometry().points
 
-    def _modulation_from_limits(self) -> ModulationParams | None:
-        """Proposition 2 at the current posture (module doc); None when not asked for."""
-        p = self.params
+    def _modulation_from_limits(self, p: ContactParams) -> ModulationParams | None:
+        """Proposition 2 for ``p`` at the current posture (module doc); None when not asked
+        for."""
         if not p.limits_from_robot:
             return None
         position_rows = self.arm.jacobian()[:3]
