@@ -12,10 +12,11 @@ its labels in WebGL, not as page elements: `drawn_boxes` hides the nodes and com
 
 from __future__ import annotations
 
+import contextlib
 import io
 import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -89,6 +90,23 @@ requires_chromium = [
     ),
 ]
 """The marks of a browser test module: ``pytestmark = requires_chromium``."""
+
+
+@contextlib.contextmanager
+def served_page(
+    browser: Any, scene: str, dpr: float, worker: bool = False
+) -> Iterator[BrowserPage]:
+    """A demo server on ``scene`` (playing; the simulation in a worker process if ``worker``)
+    and a page on it once its 3-D scene is drawn; both stopped after."""
+    demo = DemoServer(scene=scene, port=0, worker=worker).start()
+    try:
+        page = BrowserPage.open(browser, demo, dpr=dpr)
+        try:
+            yield page
+        finally:
+            page.close()
+    finally:
+        demo.stop()
 
 
 def launch_chromium(playwright: Any) -> Any:

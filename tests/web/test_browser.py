@@ -20,9 +20,8 @@ import pytest
 
 from app.registry import SCENES
 from app.runtime.state import State
-from app.web.server import DemoServer
 from tests.helpers import notifications
-from tests.web.browser import BrowserPage, requires_chromium
+from tests.web.browser import BrowserPage, requires_chromium, served_page
 from tests.web.viser_client import ViserTestClient
 
 pytestmark = requires_chromium
@@ -45,15 +44,8 @@ FRAMES_PLAYED = 10
 @pytest.fixture(scope="module")
 def demo_page(chromium: Any) -> Iterator[BrowserPage]:
     """The module's server (reach scene, playing) and page."""
-    demo = DemoServer(scene="reach", port=0).start()
-    try:
-        page = BrowserPage.open(chromium, demo, dpr=DPR)
-        try:
-            yield page
-        finally:
-            page.close()
-    finally:
-        demo.stop()
+    with served_page(chromium, "reach", DPR) as page:
+        yield page
 
 
 def _on(page: BrowserPage, name: str) -> None:

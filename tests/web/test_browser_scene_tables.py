@@ -18,9 +18,8 @@ import pytest
 from app.core.side_by_side import SideBySide
 from app.runtime import commands as cmd
 from app.runtime.state import State
-from app.web.server import DemoServer
 from app.web.side_by_side import ROOT
-from tests.web.browser import CLICK_TIMEOUT, VIEWPORT, BrowserPage, requires_chromium
+from tests.web.browser import CLICK_TIMEOUT, VIEWPORT, BrowserPage, requires_chromium, served_page
 
 pytestmark = requires_chromium
 
@@ -40,15 +39,8 @@ MARGIN = 2
 @pytest.fixture(scope="module")
 def demo_page(chromium: Any) -> Iterator[BrowserPage]:
     """The module's server (catch scene, playing) and page."""
-    demo = DemoServer(scene="catch", port=0).start()
-    try:
-        page = BrowserPage.open(chromium, demo, dpr=DPR)
-        try:
-            yield page
-        finally:
-            page.close()
-    finally:
-        demo.stop()
+    with served_page(chromium, "catch", DPR) as page:
+        yield page
 
 
 def _at_each_size(page: BrowserPage) -> Iterator[dict]:

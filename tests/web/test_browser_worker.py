@@ -15,8 +15,7 @@ from typing import Any
 import pytest
 
 from app.registry import scene_named
-from app.web.server import DemoServer
-from tests.web.browser import CLICK_TIMEOUT, BrowserPage, requires_chromium
+from tests.web.browser import CLICK_TIMEOUT, BrowserPage, requires_chromium, served_page
 
 pytestmark = requires_chromium
 
@@ -31,15 +30,8 @@ TALLY = re.compile(r"Caught (\d+) · missed (\d+)")
 
 @pytest.fixture(scope="module")
 def worker_page(chromium: Any) -> Iterator[BrowserPage]:
-    demo = DemoServer(scene="catch", port=0, worker=True).start()
-    try:
-        page = BrowserPage.open(chromium, demo, dpr=DPR)
-        try:
-            yield page
-        finally:
-            page.close()
-    finally:
-        demo.stop()
+    with served_page(chromium, "catch", DPR, worker=True) as page:
+        yield page
 
 
 def _throws_judged(page: BrowserPage) -> int:
