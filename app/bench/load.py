@@ -12,9 +12,8 @@ the mouse spring; the rest watch.
 Measured after a warm-up (connections and first scene build are not the steady state):
 
 - real-time factor, sampled from ``server.realtime_factor`` (the simulation's own, as its
-  last frame said) every
-  `SAMPLE_PERIOD` (the runtime's own measuring window): min and median, and their ratio
-  to the requested speed (the target is ≥ 0.95 of it);
+  last frame said) every `SAMPLE_PERIOD` (the runtime's own measuring window): min, 5th
+  percentile and median, and the min's ratio to the requested speed;
 - the interval between scene updates (frames that move the bodies) each client receives:
   median and p99 over every client's intervals, and the worst client's p99;
 - this process's CPU (100 % = one core) and RSS at the start and end, from /proc
@@ -343,6 +342,7 @@ def run_load_benchmark(params: LoadParams) -> dict[str, Any]:
         "requested_speed": speed,
         "rtf_min": min(rtf) if rtf else None,
         "rtf_median": float(statistics.median(rtf)) if rtf else None,
+        "rtf_p5": _percentile(rtf, 5),
         "rtf_min_over_requested": min(rtf) / speed if rtf else None,
         "rtf_samples": len(rtf),
         "update_interval_ms_median": _percentile(pooled, 50),
@@ -373,7 +373,8 @@ def format_table(figures: dict[str, Any]) -> str:
         [
             f"{f['clients']} clients ({f['drivers']} driving) on {f['scene']}"
             f" for {f['seconds']:g} s, simulation {f.get('simulation', 'in-process')}",
-            f"  real-time factor   min {f['rtf_min']:.3f}  median {f['rtf_median']:.3f}"
+            f"  real-time factor   min {f['rtf_min']:.3f}  5th percentile {f['rtf_p5']:.3f}"
+            f"  median {f['rtf_median']:.3f}"
             f"  (requested {f['requested_speed']:g}x)",
             f"  update interval    median {f['update_interval_ms_median']:.1f} ms"
             f"  p99 {f['update_interval_ms_p99']:.1f} ms"

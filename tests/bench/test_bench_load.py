@@ -10,7 +10,15 @@ import pytest
 from app.bench.load import SAMPLE_PERIOD, _slope_per_minute
 from app.cli import main
 
-KEYS = ("clients", "rtf_min", "rtf_median", "update_interval_ms_p99", "rss_growth_mb", "errors")
+KEYS = (
+    "clients",
+    "rtf_min",
+    "rtf_p5",
+    "rtf_median",
+    "update_interval_ms_p99",
+    "rss_growth_mb",
+    "errors",
+)
 
 
 def test_bench_load_with_four_clients_reports_finite_figures_and_no_error(tmp_path) -> None:
