@@ -96,6 +96,11 @@ class SceneView:
             )  # fmt: skip
         self.mj_scene.update_from_mjdata(task.sim.data)
 
+    def close(self) -> None:
+        """End the side-by-side view's playback (before the server stops; not on the loop)."""
+        if self.side_by_side is not None:
+            self.side_by_side.close()
+
     def _make_bodies_draggable(self, mj_scene: ViserMujocoScene) -> None:
         # mjviser keeps one batched mesh per distinct body geometry; instance i is body_ids[i].
         for group in mj_scene._mesh_groups:

@@ -351,6 +351,7 @@ class DemoServer:
         started), then the server."""
         self._stopped.set()
         self.link.stop()
+        self.scene_view.close()
         self.server.stop()
         for used in (*SCENES.values(), *SIDE_BY_SIDE.values()):
             if used.stop_workers is not None:

@@ -23,6 +23,7 @@ where the simulation runs.
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import copy
 from collections.abc import Callable
 
@@ -47,6 +48,9 @@ PANEL_PX = 335.0
 """px of the view's right side the control panel covers: viser's "medium" control width,
 20 em of 16 px (`app.web.server`'s theme; viser's client, controlWidth.ts), and its 15 px
 margin (measured in Chromium: the panel's left edge at 945 px of 1280)."""
+CLOSE_TIMEOUT = 2.0
+"""s `SideBySideView.close` waits for the playback task to end (ours: it ends within one
+1 / RENDER_HZ tick; a loaded machine gets many)."""
 FRAMED_HEIGHT_PX = 800.0
 """The view height `open_view_camera` frames for (ours: 1280 x 800, a common laptop screen
 and the narrowest open part; a larger view leaves more room on the left)."""
@@ -238,6 +242,18 @@ class SideBySideView:
                 self.data.xpos[None].copy(), self.data.xmat.reshape(-1, 3, 3)[None].copy(), *mocap
             )
         self.frames_shown += 1
+
+    def close(self) -> None:
+        """End the playback task before the server's event loop stops (a task left pending
+        there is reported as "Task was destroyed but it is pending!"); from any thread but
+        the loop's."""
+        self._removed = True
+        try:
+            self._player.result(timeout=CLOSE_TIMEOUT)
+        except concurrent.futures.TimeoutError:
+            self._player.cancel()
+        except concurrent.futures.CancelledError:
+            pass  # retired before: cancelled then
 
     def retire(self) -> viser.GuiFolderHandle:
         """Stop playing and hide the view's controls (on the loop; its scene nodes go with

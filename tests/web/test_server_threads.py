@@ -146,3 +146,15 @@ def test_a_busy_event_loop_does_not_stop_the_simulation() -> None:
             release.set()
         frames = demo.pump.frames_rendered
         assert wait_for(lambda: demo.pump.frames_rendered > frames + 3)
+
+
+def test_stopping_a_server_leaves_no_task_pending_on_its_loop(caplog) -> None:
+    # The catch scene's side-by-side view plays on viser's loop; a server stopped under it
+    # left that task pending ("Task was destroyed but it is pending!" once collected).
+    with serving("catch") as demo:
+        assert demo.scene_view.side_by_side is not None
+        player = demo.scene_view.side_by_side._player
+    with caplog.at_level("ERROR", logger="asyncio"):
+        gc.collect()
+    assert player.done()
+    assert not [r for r in caplog.records if "destroyed but it is pending" in r.getMessage()]
