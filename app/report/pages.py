@@ -262,6 +262,44 @@ def side_by_side(*results: Result) -> str:
     return columns({f"`{r.name}`": r.data for r in results})
 
 
+LOAD_TARGETS = {32: (0.97, 0.85, 80.0), 64: (0.95, None, 120.0)}
+"""Issue 25's targets by clients: real-time factor median, its 5th percentile, update
+interval p99 (ms)."""
+
+
+def load_matrix(*results: Result) -> str:
+    """`bench load` runs, one row each: the real-time factor (median, 5th percentile, min),
+    the update interval's p99, CPU, errors and the machine's load, beside the targets."""
+    rows = []
+    for r in results:
+        d = r.data
+        median, p5, p99 = LOAD_TARGETS.get(d["clients"], (None, None, None))
+        met = [
+            median is None or d["rtf_median"] >= median,
+            p5 is None or (d.get("rtf_p5") is not None and d["rtf_p5"] >= p5),
+            p99 is None or d["update_interval_ms_p99"] <= p99,
+            d["errors"] == 0,
+        ]
+        rows.append(
+            [d["scene"], d["clients"], d.get("kernel", "numpy"), d["rtf_median"],
+             d.get("rtf_p5"), d["rtf_min"], number(d["update_interval_ms_p99"], 2),
+             number(d["update_interval_ms_p99_worst_client"], 2),
+             number(d["server_cpu_percent"], 2), number(d.get("worker_cpu_percent"), 2),
+             d["errors"], " – ".join(f"{x:.1f}" for x in d["load_average_1min"]),
+             "yes" if all(met) else "no"]
+        )  # fmt: skip
+    header = ["scene", "clients", "kernel", "RTF median", "RTF 5th pct", "RTF min",
+              "update p99 (ms)", "worst client p99 (ms)", "server CPU %", "worker CPU %",
+              "errors", "load (start – end)", "targets met"]  # fmt: skip
+    targets = "; ".join(
+        f"{clients} clients: RTF median ≥ {m}"
+        + (f", 5th percentile ≥ {p5}" if p5 is not None else "")
+        + f", update p99 ≤ {p99:g} ms, no error"
+        for clients, (m, p5, p99) in LOAD_TARGETS.items()
+    )
+    return f"Targets: {targets}.\n\n" + table(header, rows)
+
+
 def sweep_throughput(result: Result) -> str:
     """Trials per CPU-second and the executors' overheads, per scene."""
     data = result.data
@@ -304,6 +342,15 @@ DUAL_STUDIES = (
 )  # fmt: skip
 DUAL_CELLS = tuple(name for name in DUAL_STUDIES if "_rod_" not in name)
 """The studies with more than one cell (the rod has one)."""
+
+LOAD_MATRIX = tuple(
+    f"load_{clients}_{scene}_{kernel}"
+    for clients, scenes in ((32, ("reach", "catch", "contact", "dual-reach", "dual")),
+                            (64, ("catch", "dual")))
+    for kernel in ("numpy", "compiled")
+    for scene in scenes
+)  # fmt: skip
+"""`bench load` on every scene (the lecture-hall page's matrix)."""
 
 PAGES: tuple[Page, ...] = (
     Page(
@@ -437,6 +484,14 @@ PAGES: tuple[Page, ...] = (
                 "`load_replays_in_server` ran with Compare's replays in the server's own "
                 "interpreter (at its recorded commit); the others with the replays in their "
                 "worker process (`app.catch.trial.REPLAYS`).",
+            ),
+            Section(
+                "Every scene, 32 and 64 clients, the simulation in its worker",
+                LOAD_MATRIX,
+                load_matrix,
+                "What `serve` runs: the simulation in a worker process; each scene served to "
+                "32 clients (3 driving) for 60 s with the numpy IK and with the compiled "
+                "kernel, then 64 clients on catch and dual; run back to back on 2 cores.",
             ),
             Section(
                 "The simulation in a worker process or in the server's (issue 25)",
