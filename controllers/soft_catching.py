@@ -278,10 +278,13 @@ def row_names(n_rows: int) -> tuple[str, ...]:
     return ("alg-1-1", "alg-1-2", *(name for pair in joints for name in pair))
 
 
-def _intervals(rows: SoftnessRows, k: slice) -> tuple[np.ndarray, np.ndarray]:
+def _intervals(rows: SoftnessRows) -> tuple[np.ndarray, np.ndarray]:
     """Each row's γ̈ interval (empty, as (inf, -inf), for a constant row that fails)."""
-    c, d, lo, hi = rows.c[k], rows.d[k], rows.lo[k], rows.hi[k]
+    c, d, lo, hi = rows.c, rows.d, rows.lo, rows.hi
     constant = np.abs(d) < 1e-15
+    if not constant.any():  # the 500 Hz path: no division by zero to guard
+        first, second = (lo - c) / d, (hi - c) / d
+        return np.minimum(first, second), np.maximum(first, second)
     with np.errstate(divide="ignore", invalid="ignore"):
         first, second = (lo - c) / d, (hi - c) / d
     low, high = np.minimum(first, second), np.maximum(first, second)
@@ -291,39 +294,48 @@ def _intervals(rows: SoftnessRows, k: slice) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-def _violation_lines(rows: SoftnessRows, k: slice) -> tuple[np.ndarray, np.ndarray]:
-    """The rows' violations relative to their half-width, max(p + q γ̈, 0) over the lines
-    (p, q): one line above each row's upper bound, one below its lower bound."""
-    c, d, lo, hi = rows.c[k], rows.d[k], rows.lo[k], rows.hi[k]
-    scale = np.maximum(0.5 * (hi - lo), 1e-9)
-    return np.concatenate([(c - hi) / scale, (lo - c) / scale]), np.concatenate([d, -d] / scale)
+class ViolationLines(NamedTuple):
+    """The kinematic rows' violations relative to their half-width, max(p + q γ̈, 0) over
+    the lines (p, q): one line above each row's upper bound (the first n), one below its
+    lower bound (the last n)."""
 
+    p: np.ndarray
+    q: np.ndarray
 
-def _row_violations(rows: SoftnessRows, k: slice, s: float) -> np.ndarray:
-    p, q = _violation_lines(rows, k)
-    n = p.size // 2
-    return np.maximum(np.maximum(p[:n] + q[:n] * s, p[n:] + q[n:] * s), 0.0)
+    @classmethod
+    def of(cls, rows: SoftnessRows, k: slice) -> ViolationLines:
+        c, d, lo, hi = rows.c[k], rows.d[k], rows.lo[k], rows.hi[k]
+        scale = np.maximum(0.5 * (hi - lo), 1e-9)
+        return cls(
+            np.concatenate([(c - hi) / scale, (lo - c) / scale]), np.concatenate([d, -d] / scale)
+        )
 
+    def row_violations(self, s: float) -> np.ndarray:
+        """Each row's relative violation at γ̈ = s."""
+        values = self.p + self.q * s
+        n = values.size // 2
+        return np.maximum(np.maximum(values[:n], values[n:]), 0.0)
 
-def _least_violation(rows: SoftnessRows, k: slice, lo: float, hi: float) -> float:
-    """The γ̈ in [lo, hi] whose largest relative row violation is smallest; on ties (rows
-    that γ̈ cannot help) the one nearest to 0. The largest violation max(0, F, A, B) is
-    convex: F the constant lines, A the upper envelope of the rising lines (increasing),
-    B that of the falling ones (decreasing). A ≥ B exactly from s× = min_i max_j s_ij on,
-    s_ij where rising line i meets falling line j, so max(A, B) is smallest at s× clipped
-    to [lo, hi]; the ties are the interval where every line stays below that minimum."""
-    p, q = _violation_lines(rows, k)
-    rising, falling = q > 0.0, q < 0.0
-    pr, qr, pf, qf = p[rising], q[rising], p[falling], q[falling]
-    if pr.size and pf.size:
-        crossing = ((pf[None, :] - pr[:, None]) / (qr[:, None] - qf[None, :])).max(axis=1).min()
-        best = min(max(float(crossing), lo), hi)
-    else:
-        best = lo if pr.size else hi
-    least = max(0.0, float(np.max(p + q * best))) + 1e-12
-    left = max(lo, float(np.max((least - pf) / qf, initial=-math.inf)))
-    right = min(hi, float(np.min((least - pr) / qr, initial=math.inf)))
-    return min(max(0.0, left), right) if left <= right else best
+    def least_violation(self, lo: float, hi: float) -> float:
+        """The γ̈ in [lo, hi] whose largest relative row violation is smallest; on ties (rows
+        that γ̈ cannot help) the one nearest to 0. The largest violation max(0, F, A, B) is
+        convex: F the constant lines, A the upper envelope of the rising lines (increasing),
+        B that of the falling ones (decreasing). A ≥ B exactly from s× = min_i max_j s_ij
+        on, s_ij where rising line i meets falling line j, so max(A, B) is smallest at s×
+        clipped to [lo, hi]; the ties are the interval where every line stays below that
+        minimum."""
+        p, q = self.p, self.q
+        rising, falling = q > 0.0, q < 0.0
+        pr, qr, pf, qf = p[rising], q[rising], p[falling], q[falling]
+        if pr.size and pf.size:
+            crossing = ((pf - pr[:, None]) / (qr[:, None] - qf)).max(axis=1).min()
+            best = min(max(float(crossing), lo), hi)
+        else:
+            best = lo if pr.size else hi
+        least = max(0.0, float((p + q * best).max())) + 1e-12
+        left = max(lo, float(((least - pf) / qf).max())) if pf.size else lo
+        right = min(hi, float(((least - pr) / qr).min())) if pr.size else hi
+        return min(max(0.0, left), right) if left <= right else best
 
 
 def maximise_softness(
@@ -338,7 +350,8 @@ def maximise_softness(
     position_feasible: Callable[[np.ndarray], np.ndarray] | None = None,
     bisection_steps: int = 20,
 ) -> SoftnessStep:
-    """The γ̈ of Table 3.1, exactly: interval intersection, then a line search for Alg-1-8.
+    """The γ̈ of Table 3.1, exactly: a 1-D problem with linear rows, so an interval
+    intersection (every row's γ̈ interval at once), then a line search for Alg-1-8.
 
     ``position_feasible`` tests hand positions (N, 3) in the intercept frame (Alg-1-8) and
     returns N booleans.
@@ -346,12 +359,12 @@ def maximise_softness(
     rows = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
     a, b = rows.a, rows.b
     names = row_names(rows.c.size)
-    lo, hi = -np.inf, np.inf
+    row_lo, row_hi = _intervals(rows)
+    lo, hi = -math.inf, math.inf
     low_name, high_name = "", ""
     dropped: list[str] = []
-    first_lo, first_hi = _intervals(rows, slice(0, 2))
-    for i in range(2):  # Alg-1-1, then Alg-1-2 (given up if the two conflict)
-        r_lo, r_hi = float(first_lo[i]), float(first_hi[i])
+    for i, (r_lo, r_hi) in enumerate(zip(row_lo[:2].tolist(), row_hi[:2].tolist(), strict=True)):
+        # Alg-1-1, then Alg-1-2 (given up if the two conflict)
         if max(lo, r_lo) > min(hi, r_hi):
             dropped.append(names[i])
             continue
@@ -360,25 +373,30 @@ def maximise_softness(
     if not math.isfinite(hi):  # only possible if Alg-1-1 itself was dropped: hold γ̇
         lo = hi = -gamma_dot / params.dt
         high_name = "hold"
-    kinematic = slice(2, None)
     if rows.c.size > 2:
-        r_lo, r_hi = _intervals(rows, kinematic)
-        i_lo, i_hi = int(np.argmax(r_lo)), int(np.argmin(r_hi))
-        k_lo, k_low_name = (r_lo[i_lo], names[2 + i_lo]) if r_lo[i_lo] >= lo else (lo, low_name)
-        k_hi, k_high_name = (r_hi[i_hi], names[2 + i_hi]) if r_hi[i_hi] <= hi else (hi, high_name)
+        r_lo, r_hi = row_lo[2:], row_hi[2:]
+        i_lo, i_hi = int(r_lo.argmax()), int(r_hi.argmin())
+        k_lo, k_hi = float(r_lo[i_lo]), float(r_hi[i_hi])
+        k_low_name, k_high_name = names[2 + i_lo], names[2 + i_hi]
+        if not k_lo >= lo:
+            k_lo, k_low_name = lo, low_name
+        if not k_hi <= hi:
+            k_hi, k_high_name = hi, high_name
         if k_lo <= k_hi:
-            lo, hi, low_name, high_name = float(k_lo), float(k_hi), k_low_name, k_high_name
+            lo, hi, low_name, high_name = k_lo, k_hi, k_low_name, k_high_name
         else:  # the arm cannot follow whatever γ̈: violate its rows the least
-            lo = hi = _least_violation(rows, kinematic, lo, hi)
-            worst = _row_violations(rows, kinematic, lo)
-            dropped += [names[2 + j] for j in np.flatnonzero(worst > 1e-12)]
-            low_name = high_name = f"{names[2 + int(np.argmax(worst))]} (violated)"
+            lines = ViolationLines.of(rows, slice(2, None))
+            lo = hi = lines.least_violation(lo, hi)
+            worst = lines.row_violations(lo)
+            dropped += [names[2 + j] for j in np.flatnonzero(worst > 1e-12).tolist()]
+            low_name = high_name = f"{names[2 + int(worst.argmax())]} (violated)"
     choice, binding = hi, high_name
 
-    def positions(s: np.ndarray) -> np.ndarray:
-        return xi + params.dt * (xi_dot + params.dt * (a + np.outer(s, b)))
-
     dt = params.dt
+
+    def positions(s: np.ndarray) -> np.ndarray:
+        return xi + dt * (xi_dot + dt * (a + np.outer(s, b)))
+
     if (
         position_feasible is not None
         and not position_feasible((xi + dt * (xi_dot + dt * (a + hi * b)))[None])[0]

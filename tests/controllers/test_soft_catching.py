@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import linprog
 
 from app.sim.learned_models import load_catching_ds
 from controllers import lpv
@@ -14,6 +15,7 @@ from controllers.soft_catching import (
     ObjectState,
     SoftCatchingDS,
     SoftnessParams,
+    ViolationLines,
     ik_map,
     joint_space_limits,
     maximise_softness,
@@ -154,6 +156,43 @@ def test_softness_step_matches_brute_force_or_violates_the_arm_least(catching_ds
             chosen = _worst_violation(kinematic, step.gamma_ddot)
             assert chosen <= min(_worst_violation(kinematic, s) for s in grid[::10]) + 1e-9
     assert feasible_cases > 10 and infeasible_cases > 10
+
+
+def test_softness_step_is_the_solution_of_the_general_linear_program(catching_ds, rng) -> None:
+    """The interval intersection solves Table 3.1 as a general LP solver (HiGHS) does: where
+    every row can be met, the largest γ̈ that meets them; where the joints' rows cannot, the
+    least largest relative violation over Alg-1-1/1-2's interval (min t s.t. p + qγ̈ <= t,
+    t >= 0, the lines of `ViolationLines`)."""
+    params = SoftnessParams(upsilon=5.0)
+    feasible_cases = infeasible_cases = 0
+    for _ in range(300):
+        xi, xi_dot, obj, gamma, gamma_dot, limits, _ = _random_problem(rng, catching_ds)
+        step = maximise_softness(catching_ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+        table = softness_rows(catching_ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+        if not step.dropped:
+            feasible_cases += 1
+            upper = np.concatenate([table.d, -table.d])[:, None]
+            bound = np.concatenate([table.hi - table.c, table.c - table.lo])
+            lp = linprog([-1.0], A_ub=upper, b_ub=bound, bounds=[(None, None)], method="highs")
+            assert lp.status == 0
+            assert step.gamma_ddot == pytest.approx(lp.x[0], rel=1e-9, abs=1e-9)
+            continue
+        infeasible_cases += 1
+        assert step.binding.endswith("(violated)")
+        two = slice(0, 2)
+        with np.errstate(divide="ignore"):
+            ends = np.sort([(table.lo[two] - table.c[two]) / table.d[two],
+                            (table.hi[two] - table.c[two]) / table.d[two]], axis=0)  # fmt: skip
+        interval = (ends[0].max(), ends[1].min())
+        lines = ViolationLines.of(table, slice(2, None))
+        # variables (γ̈, t): minimise t with p + q γ̈ - t <= 0
+        upper = np.column_stack([lines.q, -np.ones_like(lines.q)])
+        lp = linprog([0.0, 1.0], A_ub=upper, b_ub=-lines.p, bounds=[interval, (0.0, None)],
+                     method="highs")  # fmt: skip
+        assert lp.status == 0
+        worst = float(lines.row_violations(step.gamma_ddot).max())
+        assert worst == pytest.approx(lp.fun, rel=1e-9, abs=1e-9)
+    assert feasible_cases > 20 and infeasible_cases > 20
 
 
 def test_ik_map_is_the_ik_solution_when_no_bound_is_active(rng) -> None:
