@@ -5,13 +5,17 @@ at 1280 x 800, and for each scene: switches to it, presses the scene's own butto
 the same commands the page sends), pauses at the scene's telling moment (`MOMENTS`), brings
 the scene's plots into the panel's view, and writes ``<out>/<scene>.png`` (a dash in a
 scene's name becomes an underscore, the README's names). The camera is each scene's default
-view, as a new user sees it. Each picture is reduced to PNG_COLOURS colours.
+view, as a new user sees it. A scene with a side-by-side comparison (`SIDE_BY_SIDE`) gets a
+second picture, ``<out>/<scene>_<comparison>.png``: its button pressed after the first
+picture's action (the catch throw played to its verdict), the two runs played to their last
+frame, each lane with its verdict and figures. Each picture is reduced to PNG_COLOURS colours.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import io
+import re
 import shutil
 import time
 from collections.abc import Callable, Sequence
@@ -21,7 +25,8 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
-from app.registry import SCENES
+from app.core.side_by_side import SideBySide
+from app.registry import SCENES, SIDE_BY_SIDE
 from app.runtime import commands as cmd
 from app.runtime.state import State
 from app.web.server import DemoServer
@@ -38,6 +43,9 @@ VIEWPORT = {"width": 1280, "height": 800}
 """The page size of the pictures (ours: a common laptop screen)."""
 FIRST_FRAME_TIMEOUT = 120.0
 """s to wait for the page's first 3-D frame (software WebGL's first frames are slow)."""
+COMPARISON_WALL_TIMEOUT = 600.0
+"""s of wall time a side-by-side comparison may take to run and play (ours: two headless
+runs of up to 28 simulated s each on a loaded machine)."""
 MOMENT_WALL_TIMEOUT = 900.0
 """s of wall time a scene may take to reach its moment (ours: a loaded machine runs the
 simulation far below real time)."""
@@ -59,6 +67,9 @@ class Moment:
     timeout: float
     what: str
     speed: float = 1.0
+    compare_when: Callable[[Any], bool] | None = None
+    """When the scene's side-by-side button is pressed, played at 1x after the picture
+    (None: the scene has no side-by-side picture)."""
 
 
 def _history(task: Any) -> np.ndarray:
@@ -97,8 +108,17 @@ MOMENTS: dict[str, Moment] = {
     "reach": Moment(("target_demo",), lambda task: task.sim.time > 1.2, 3.0, "the hand on its way"),
     # In slow motion (the speed slider's 0.25): the last 40 cm of a throw take ~0.1 s, less
     # than a loaded machine's polls, which at 1x found the throw over.
-    "catch": Moment(("throw",), _ball_near_the_hand, 4.0, "a throw in flight", 0.25),
-    "contact": Moment((), _tool_on_the_board, 8.0, "the tool on the board"),
+    "catch": Moment(
+        ("throw",),
+        _ball_near_the_hand,
+        4.0,
+        "a throw in flight",
+        0.25,
+        compare_when=lambda task: task.last_row is not None,  # Soft vs hard of the throw judged
+    ),
+    "contact": Moment(
+        (), _tool_on_the_board, 8.0, "the tool on the board", compare_when=lambda task: True
+    ),
     "dual-reach": Moment(("swap",), _arms_passing, 8.0, "the arms passing each other"),
     "dual": Moment(("walk_in",), _box_between_the_hands, 12.0, "the box between the hands"),
 }
@@ -168,6 +188,8 @@ def take(out: Path, scenes: Sequence[str] = tuple(SCENES), seed: int = 0) -> lis
             )
             for name in scenes:
                 written.append(_picture(page, demo, name, out))
+                if MOMENTS[name].compare_when is not None:
+                    written.append(_comparison_picture(page, demo, name, out))
             browser.close()
     finally:
         demo.stop()
@@ -225,4 +247,31 @@ def _picture(page: Any, demo: DemoServer, name: str, out: Path) -> Path:
     path = out / f"{name.replace('-', '_')}.png"
     _snap(page, demo, path, page.locator(".uplot-container canvas"))
     print(f"screenshots: {path} ({moment.what}, t = {demo.task.sim.time:.2f} s)")
+    return path
+
+
+def _slug(label: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "_", label.lower()).strip("_")
+
+
+def _comparison_picture(page: Any, demo: DemoServer, name: str, out: Path) -> Path:
+    """The scene's side-by-side view after its picture: played at 1x until the moment's
+    ``compare_when``, its button pressed as a student does, the two runs played to their
+    last frame (labels, verdicts and figures drawn), the view's figures in the panel."""
+    moment, comparison = MOMENTS[name], SIDE_BY_SIDE[name]
+    demo.app.submit(cmd.SetSpeed(1.0))
+    demo.app.submit(cmd.Play())
+    _wait(page, lambda: moment.compare_when(demo.task), MOMENT_WALL_TIMEOUT, f"{name}: judged")
+    button = page.get_by_role("button", name=comparison.label, exact=True)
+    button.click(timeout=FIRST_FRAME_TIMEOUT * 1000)
+    view = demo.scene_view.side_by_side
+    _wait(
+        page,
+        lambda: isinstance(view.shown, SideBySide) and not view.playing,
+        COMPARISON_WALL_TIMEOUT,
+        f"{name}: {comparison.label} run and played",
+    )
+    path = out / f"{name.replace('-', '_')}_{_slug(comparison.label)}.png"
+    _snap(page, demo, path, page.get_by_role("button", name="Play again", exact=True))
+    print(f"screenshots: {path} ({comparison.label}: {view.shown.caption})")
     return path
