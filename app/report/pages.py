@@ -578,13 +578,19 @@ def _contact_headline(results: Mapping[str, Result]) -> list[str]:
 
 
 def _load_headline(results: Mapping[str, Result]) -> list[str]:
-    d = results["load"].data
+    runs = [results[name].data for name in LOAD_MATRIX if name.startswith("load_32_")]
+    scenes = sorted({d["scene"] for d in runs})
     return [
         "Lecture hall",
-        f"{d['clients']} clients: real-time factor {d['rtf_median']:.2f} (median), update "
-        f"interval p99 {d['update_interval_ms_p99']:.0f} ms, {d['errors']} errors",
+        f"32 clients on each of {len(scenes)} scenes, either kernel: real-time factor median "
+        f"{min(d['rtf_median'] for d in runs):.3f}–{max(d['rtf_median'] for d in runs):.3f}, "
+        f"5th percentile {min(d['rtf_p5'] for d in runs):.2f}–"
+        f"{max(d['rtf_p5'] for d in runs):.2f}, update interval p99 "
+        f"{min(d['update_interval_ms_p99'] for d in runs):.0f}–"
+        f"{max(d['update_interval_ms_p99'] for d in runs):.0f} ms, "
+        f"{sum(d['errors'] for d in runs)} errors",
         "—",
-        "load",
+        "load_32_dual_numpy",
     ]
 
 
