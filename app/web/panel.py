@@ -223,17 +223,9 @@ class ScenePanel:
         for (_, handle), text in zip(self._status, data.status, strict=True):
             handle.content = text
         for (_, handle), (position, color) in zip(self._markers, data.markers, strict=True):
-            handle.visible = position is not None
-            if position is not None:
-                handle.position = position
-                if color is not None:
-                    handle.color = color
+            _show_overlay(handle, ("position", position), ("color", color))
         for (_, handle), (segments, colors) in zip(self._lines, data.lines, strict=True):
-            handle.visible = segments is not None
-            if segments is not None:
-                handle.points = segments
-                if colors is not None:
-                    handle.colors = colors
+            _show_overlay(handle, ("points", segments), ("colors", colors))
         for (_, handle), pose in zip(self._slabs, data.slabs, strict=True):
             handle.visible = pose is not None
             if pose is not None:
@@ -298,6 +290,17 @@ class ScenePanel:
         self.removed = True
         self.folder.visible = False
         return self.folder
+
+
+def _show_overlay(handle: Any, shape: tuple[str, Any], colour: tuple[str, Any]) -> None:
+    """An overlay's frame: hidden when its shape (a marker's position, a line's segments) is
+    None, else that shape, and its colour when the frame has one (None: unchanged)."""
+    (shape_prop, shape_value), (colour_prop, colour_value) = shape, colour
+    handle.visible = shape_value is not None
+    if shape_value is not None:
+        setattr(handle, shape_prop, shape_value)
+        if colour_value is not None:
+            setattr(handle, colour_prop, colour_value)
 
 
 def _plot_scales(window: float, y_range: tuple[float, float]) -> dict[str, Scale]:
