@@ -20,7 +20,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from app.sim.robot import N_JOINTS, Arm
+from app.sim.robot import Arm
 
 FEATURE_POINTS = (
     "mid base-shoulder",
@@ -68,25 +68,28 @@ class SCAFeatures:
         self._anchors = [
             [model.body(f"{arm.prefix}{name}").id for name in _ANCHOR_BODIES] for arm in arms
         ]
-        self._anchor_index = [np.array(bodies) for bodies in self._anchors]  # fancy index
-        self._jacp = np.zeros((3, model.nv))
-        self._anchor_jac = np.zeros((5, 3, N_JOINTS))  # base row stays zero
-        self._anchor_buffer = np.empty((5, 3))
+        self._bodies = np.array(
+            [[base, *anchors] for base, anchors in zip(self._base, self._anchors, strict=True)]
+        )
+        self._sites = np.array([arm.tool_site for arm in arms])
+        self._anchor_buffer = np.empty((2, 5, 3))
+        # Every anchor's positional Jacobian over all of the model's DoFs, both arms (the
+        # base rows stay zero): MuJoCo writes into it, one product maps it to the points.
+        self._anchor_jac = np.zeros((2, 5, 3, model.nv))
+        self._arm_dofs = np.concatenate([np.arange(model.nv)[arm.dof_adr] for arm in arms])
 
-    def _anchor_positions(self, k: int) -> np.ndarray:
-        """[base, shoulder, elbow, wrist, end-effector] of arm k (5, 3), in a buffer the
-        next call overwrites."""
-        data, arm, anchors = self.data, self.arms[k], self._anchor_buffer
-        anchors[0] = data.xpos[self._base[k]]
-        anchors[1:4] = data.xpos[self._anchor_index[k]]
-        anchors[4] = data.site_xpos[arm.tool_site]
+    def _anchor_positions(self) -> np.ndarray:
+        """[base, shoulder, elbow, wrist, end-effector] of both arms (2, 5, 3), in a buffer
+        the next call overwrites."""
+        data, anchors = self.data, self._anchor_buffer
+        anchors[:, :4] = data.xpos[self._bodies]
+        anchors[:, 4] = data.site_xpos[self._sites]
         return anchors
 
     def values(self) -> np.ndarray:
         """The (36,) feature vector only (no Jacobian), e.g. for labelling samples."""
         origin, rotation = self._frame()
-        points = [_POINTS_FROM_ANCHORS @ self._anchor_positions(k) for k in (0, 1)]
-        return ((np.vstack(points) - origin) @ rotation).ravel()
+        return ((_POINTS_FROM_ANCHORS @ self._anchor_positions() - origin) @ rotation).ravel()
 
     def _frame(self) -> tuple[np.ndarray, np.ndarray]:
         base = self._base[0]
@@ -94,24 +97,23 @@ class SCAFeatures:
 
     def __call__(self) -> Features:
         """Features and their Jacobian at the current state (after ``mj_forward``, or
-        ``mj_kinematics`` and ``mj_comPos``: MuJoCo's Jacobians need both)."""
+        ``mj_kinematics`` and ``mj_comPos``: MuJoCo's Jacobians need both).
+
+        A point of one arm does not move with the other arm's joints, so each anchor's
+        Jacobian over all DoFs, restricted to the two arms' columns at the end, is the
+        (36, 14) block matrix."""
         model, data = self.model, self.data
         origin, rotation = self._frame()
-        values = np.empty((2, len(FEATURE_POINTS), 3))
-        jacobian = np.zeros((2, len(FEATURE_POINTS), 3, 2 * N_JOINTS))
+        jac = self._anchor_jac
         for k, arm in enumerate(self.arms):
-            anchors = self._anchor_positions(k)
-            jac = self._anchor_jac
             for row, body in enumerate(self._anchors[k], start=1):
-                mujoco.mj_jac(model, data, self._jacp, None, data.xpos[body], body)
-                jac[row] = self._jacp[:, arm.dof_adr]
-            mujoco.mj_jacSite(model, data, self._jacp, None, arm.tool_site)
-            jac[4] = self._jacp[:, arm.dof_adr]
-            values[k] = (_POINTS_FROM_ANCHORS @ anchors - origin) @ rotation
-            # Rᵀ J for each point: the Jacobian of its coordinates in arm 0's base frame.
-            point_jac = (_POINTS_FROM_ANCHORS @ jac.reshape(5, -1)).reshape(-1, 3, N_JOINTS)
-            jacobian[k, :, :, k * N_JOINTS : (k + 1) * N_JOINTS] = rotation.T @ point_jac
-        return Features(values.ravel(), jacobian.reshape(N_FEATURES, 2 * N_JOINTS))
+                mujoco.mj_jac(model, data, jac[k, row], None, data.xpos[body], body)
+            mujoco.mj_jacSite(model, data, jac[k, 4], None, arm.tool_site)
+        values = (_POINTS_FROM_ANCHORS @ self._anchor_positions() - origin) @ rotation
+        # Rᵀ J for each point: the Jacobian of its coordinates in arm 0's base frame.
+        points = (_POINTS_FROM_ANCHORS @ jac.reshape(2, 5, -1)).reshape(-1, 3, model.nv)
+        jacobian = (rotation.T @ points).reshape(N_FEATURES, model.nv)[:, self._arm_dofs]
+        return Features(values.ravel(), jacobian)
 
 
 def feature_points(arms: Sequence[Arm]) -> tuple[np.ndarray, np.ndarray]:
