@@ -64,9 +64,14 @@ class Task(abc.ABC):
     def on_reset(self) -> None:
         """Re-initialise controller state after the simulation was reset."""
 
+    @property
+    def history_steps(self) -> int:
+        """Control steps in HISTORY_SECONDS: the rows a telemetry history holds."""
+        return round(HISTORY_SECONDS / self.sim.control_dt)
+
     def telemetry_history(self) -> collections.deque:
         """An empty per-step telemetry history holding HISTORY_SECONDS of control steps."""
-        return collections.deque(maxlen=round(HISTORY_SECONDS / self.sim.control_dt))
+        return collections.deque(maxlen=self.history_steps)
 
     def reset(self) -> None:
         self.sim.reset()

@@ -64,6 +64,12 @@ LEFT_INTERCEPT_M = 0.3
 unmet (ours: beyond a carrier's sway, Fig. 4.20's noise of up to ±5 cm and the 10 cm under
 which ε counts the object as arrived; see `DualCoordinator._new_approach`)."""
 
+DRAWN_PATH_POINTS = 60
+"""Points of the predicted path drawn (ours, issue 25: the carried box's 15 s on a 20 ms
+grid are 750 points on a straight line, sent to every browser 30 times a second; the
+thrown rod's 1 s on a 5 ms grid are drawn as 51 points 20 ms apart, whose chords stay
+within g(20 ms)²/8 = 0.5 mm of its parabola)."""
+
 Motion = Literal["carried", "thrown"]
 TauMode = Literal["auto", "held"]
 
@@ -198,6 +204,8 @@ class SlidingFit:
     def __init__(self, window_s: float, gravity: np.ndarray) -> None:
         self.window_s = window_s
         self.gravity = np.asarray(gravity, dtype=float)
+        # Without gravity (a carried object) y is the positions themselves: p - 0 is p.
+        self._compensated = bool(np.any(self.gravity))
         # The samples in arrival order, rows [_first, _end) of two buffers (ours: a fit at
         # every control step reads them as arrays, without building them from a list).
         self._times = np.empty(_FIT_CAPACITY)
@@ -229,7 +237,9 @@ class SlidingFit:
         if self._end - self._first < 3:
             return None
         tau = times[self._first : self._end] - now
-        y = self._positions[self._first : self._end] - 0.5 * tau[:, None] ** 2 * self.gravity
+        y = self._positions[self._first : self._end]
+        if self._compensated:
+            y = y - 0.5 * tau[:, None] ** 2 * self.gravity
         # Normal equations of y = p + vτ.
         n, s1, s2 = float(tau.size), float(tau.sum()), float(tau @ tau)
         sy, sty = y.sum(axis=0), tau @ y
@@ -380,8 +390,13 @@ class DualCoordinator:
         self.own_targets = targets
 
     def predicted_path(self, now: float) -> np.ndarray | None:
-        """The predicted centre over the horizon (for drawing), or None before prediction."""
-        return self.predictor.path(now)[1] if self.predictor.ready else None
+        """The predicted centre over the horizon (for drawing: at most DRAWN_PATH_POINTS of
+        the prediction's grid, the last included), or None before prediction."""
+        if not self.predictor.ready:
+            return None
+        path = self.predictor.path(now)[1]
+        stride = -(-(len(path) - 1) // (DRAWN_PATH_POINTS - 1))  # ceil: at most the maximum
+        return np.concatenate([path[:-1:stride], path[-1:]]) if stride > 1 else path
 
     # -- the step ----------------------------------------------------------------------------
     def step(

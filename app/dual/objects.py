@@ -129,10 +129,14 @@ class DualObject:
         """World reaching points (markers) at a pose: (N, 3)."""
         return np.asarray(position) + self._local_points @ np.asarray(rotation).T
 
-    def hand_points(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-        """World goals of the palm sites at a pose (the true ones, for scoring): (N, 3)."""
+    def hand_points(
+        self, position: np.ndarray, rotation: np.ndarray, points: np.ndarray | None = None
+    ) -> np.ndarray:
+        """World goals of the palm sites at a pose (the true ones, for scoring): (N, 3);
+        ``points``: the pose's `points` if already computed."""
         normals = self._local_normals @ np.asarray(rotation).T
-        return self.points(position, rotation) - self.site_depth * normals
+        points = self.points(position, rotation) if points is None else points
+        return points - self.site_depth * normals
 
 
 OBJECTS: dict[str, DualObject] = {

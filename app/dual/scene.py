@@ -80,7 +80,7 @@ TABLE = ParameterTable(
 
 
 def _history(task: DualTask) -> np.ndarray:
-    return np.array(task.history) if task.history else np.zeros((0, 6))
+    return task.history.array()
 
 
 def _intercept_text(task: DualTask) -> str:

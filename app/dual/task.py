@@ -53,11 +53,12 @@ posture rather than the Allegro's grasp; the scene's trigger is 2 cm for every o
 from __future__ import annotations
 
 import dataclasses
-from collections import deque
+import math
 
 import mujoco
 import numpy as np
 
+from app.core.history import TelemetryHistory
 from app.core.parameters import finite_vector
 from app.core.task import CameraPreset, Task
 from app.dual.attempt import FLIGHT_S, WALK_SETTLE_S, Attempt, GeomRoles
@@ -106,6 +107,10 @@ HANDOVER_PARTS = ("bumper", "front_panel", "fender")
 REST_DISTANCE = 2.5
 """m in front of the arms' meeting point where a resting object waits (ours: in view,
 outside the joint workspace, so the arms stay at their own targets until it comes)."""
+
+
+HISTORY_COLUMNS = 6
+"""The history's row: t, τ₁, τ₂, γ and each hand's distance to its reaching point."""
 
 
 LEARNED_LAYOUT_SETUPS = ("box", "ball")
@@ -214,7 +219,8 @@ class DualTask(Task):
             ),
             boundary=self.boundary,
         )
-        self.history: deque[tuple[float, ...]] = self.telemetry_history()
+        # t, τ₁, τ₂, γ and each hand's gap per step, in an array the plots copy at once.
+        self.history = TelemetryHistory(self.history_steps, HISTORY_COLUMNS)
         self.captures = 0
         self.roles = GeomRoles.of(self.sim.model, [p.prefix for p in self.placements])
         self.sim.after_step = self._watch
@@ -240,6 +246,8 @@ class DualTask(Task):
         rest = front_point(self.bases) + np.array([REST_DISTANCE, 0.0, 0.0])
         self.object_pose = Pose(rest, np.eye(3), np.zeros(3))
         self.closed = [False, False]
+        self.gaps = np.full(2, np.nan)
+        """Each hand's distance to its reaching point at the latest step (`hand_gaps`)."""
         self.attempt: Attempt | None = None
         """The latest action's attempt at the object, judged once (`app.dual.attempt`)."""
         self.history.clear()
@@ -369,7 +377,7 @@ class DualTask(Task):
         attempt = self.attempt
         if attempt is None or attempt.verdict is not None or not self.history:
             return
-        gaps = np.asarray(self.history[-1][4:6])
+        gaps = self.gaps
         clearance = self.ik_telemetry.clearance_exact if self.ik_telemetry else np.nan
         attempt.add_step(gaps, clearance, self.roles.contacts(sim.data))
         first = self.coordinator.telemetry.first_intercept_time
@@ -386,13 +394,14 @@ class DualTask(Task):
         pose = self._land(self.current_pose())
         obj = OBJECTS[self.object_name]
         place_object(sim.model, sim.data, self.object_name, pose.position, pose.rotation)
-        goals = obj.hand_points(pose.position, pose.rotation)
+        markers = obj.points(pose.position, pose.rotation)
+        goals = obj.hand_points(pose.position, pose.rotation, markers)
         if self.grasped:  # the robots stop once the fingers are closed (Fig. 4.10)
             for index in range(2):
                 self.command_joint_velocities(index, np.zeros(7))
             self._record(t, goals)
             return
-        measurement = self.capture.observe(t, obj.points(pose.position, pose.rotation))
+        measurement = self.capture.observe(t, markers)
         # Each site's Jacobian once a step: the measured motion and the IK read the same.
         jacobians = [arm.jacobian() for arm in sim.arms]
         arms = [measured_motion(arm, J) for arm, J in zip(sim.arms, jacobians, strict=True)]
@@ -448,13 +457,21 @@ class DualTask(Task):
         tel = self.coordinator.telemetry
         gaps = self.hand_gaps(goals, hands)
         self.history.append((t, *tel.taus, tel.gamma, *gaps))
+        self.gaps = gaps
         return gaps
 
     def hand_gaps(self, goals: np.ndarray, hands: np.ndarray | None = None) -> np.ndarray:
         """Each palm site's distance to its true goal (the assignment in force); ``hands``:
         the sites' positions if already read this step."""
-        hands = self._hands() if hands is None else hands
-        return np.linalg.norm(hands - goals[self._assignment()], axis=1)
+        hands = (self._hands() if hands is None else hands).tolist()
+        goals = goals.tolist()
+        # np.linalg.norm(hands - goals[order], axis=1) in floats: its squares summed in the
+        # same order (the same bits), without numpy's dispatch on two rows (ours, issue 25).
+        gaps = []
+        for hand, point in zip(hands, self._assignment(), strict=True):
+            d0, d1, d2 = (h - g for h, g in zip(hand, goals[point], strict=True))
+            gaps.append(math.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
+        return np.array(gaps)
 
     def view_centre(self) -> np.ndarray:
         # (ours) between the arms and the incoming object
