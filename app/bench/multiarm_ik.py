@@ -32,9 +32,16 @@ k of each in turn), with the same pinned thread pools and after an untimed warm-
 The model is `app.sim.scene_builder.two_arms` with the hands' finger joints removed (fingers
 rigid, straight) so that every solver, mink included, works on exactly the 14 arm DoFs.
 Timing per solve includes building the rows (Γ, gradients, Jacobians, distances) but not
-the kinematics update every solver shares. Smoothness S = std(L̇)/mean(L̇) (Fig. 4.19b)
-with L the joint-space path length, L̇ = |q̇|, per run; task error |J q̇ - ξ̇^R| per step;
-penetrations are steps with an exact arm-to-arm distance below zero.
+the kinematics update every solver shares. Each solve is timed twice: by the wall clock
+(each solver's own figure: `DualArmIK`'s ``solve_us``, mink and SLSQP around their call) and
+by the CPU time of the calling thread around the same call for every solver alike
+(``cpu_*`` keys; the pools are held at one thread, so no solver's work runs elsewhere). On
+this shared 2-core machine the wall clock also counts the time a solve waits for a core,
+which grows with the load and with the solve's length; the CPU time counts the solve's
+own work only (a loaded machine still slows that through shared caches and cores).
+Smoothness S = std(L̇)/mean(L̇) (Fig. 4.19b) with L the joint-space path length, L̇ = |q̇|,
+per run; task error |J q̇ - ξ̇^R| per step; penetrations are steps with an exact arm-to-arm
+distance below zero.
 """
 
 from __future__ import annotations
@@ -283,6 +290,7 @@ class SolverRun:
         self.seconds = seconds
         self.steps = round(seconds / CONTROL_DT)
         self.times = np.empty(self.steps)
+        self.cpu_times = np.empty(self.steps)
         self.speed = np.empty(self.steps)
         self.task_error = np.empty(self.steps)
         self.clearance = np.empty(self.steps)
@@ -290,7 +298,9 @@ class SolverRun:
     def step(self, k: int) -> None:
         loop = self.loop
         twists = loop.twists(k * CONTROL_DT)
+        start = time.thread_time_ns()
         qdot, us = self.solve(twists)
+        self.cpu_times[k] = (time.thread_time_ns() - start) / 1e3
         self.times[k] = us
         self.speed[k] = np.linalg.norm(qdot)
         self.task_error[k] = math.sqrt(
@@ -308,6 +318,7 @@ class SolverRun:
         return {
             "qdot_norm": self.speed,
             "times_us": self.times,
+            "cpu_times_us": self.cpu_times,
             "smoothness": float(np.std(self.speed) / np.mean(self.speed)),
             "task_error": self.task_error,
             "final_position_error_m": float(
@@ -391,10 +402,11 @@ def run_multiarm_ik_benchmark(
     """Every solver over the same ``runs`` box paths, in one process (``boundary``: the
     learned clearance, `assets/sca_boundary.npz` by default).
 
-    Robust to the machine as far as one process can be: every solver first runs
-    `WARMUP_STEPS` untimed (lazy imports, first allocations); then every BLAS and OpenMP
-    pool is held at `SOLVER_THREADS` for all solvers alike; the runs interleave step by
-    step (`run_interleaved`); and the spread is reported: quartiles of the step times, each
+    Robust to the machine as far as one process can be: every BLAS and OpenMP pool is held
+    at `SOLVER_THREADS` for all solvers alike, from the `WARMUP_STEPS` every solver first
+    runs untimed (lazy imports, first allocations) to the last timed step; the runs
+    interleave step by step (`run_interleaved`); each step is timed by the wall clock and
+    by the thread's CPU time; and the spread is reported: quartiles of the step times, each
     run's median, and the speedup over mink step by step (both solved within the same
     control step of the same box path), with the load average after each run."""
     boundary = boundary or SCABoundary.load(SCA_BOUNDARY_PATH)
@@ -414,10 +426,13 @@ def run_multiarm_ik_benchmark(
         "min_clearance_m": {},
         "quartiles_us": {},
         "run_medians_us": {},
+        "cpu_us_median": {},
+        "cpu_quartiles_us": {},
+        "cpu_run_medians_us": {},
     }
-    run_interleaved(solvers, 0, boundary, WARMUP_STEPS * CONTROL_DT)
     results: dict[str, list[dict]] = {name: [] for name in solvers}
     with threadpoolctl.threadpool_limits(limits=SOLVER_THREADS):
+        run_interleaved(solvers, 0, boundary, WARMUP_STEPS * CONTROL_DT)  # same pools as timed
         figures["machine"] = _machine()
         gamma = learned_gamma_times(boundary, steps=round(seconds / CONTROL_DT))
         for run in range(runs):
@@ -434,6 +449,10 @@ def run_multiarm_ik_benchmark(
         figures[f"{name}_us_p99"] = float(np.percentile(times, 99))
         figures["quartiles_us"][name] = _quartiles(times)
         figures["run_medians_us"][name] = [float(np.median(r["times_us"])) for r in rows]
+        cpu = np.concatenate([r["cpu_times_us"] for r in rows])
+        figures["cpu_us_median"][name] = float(np.median(cpu))
+        figures["cpu_quartiles_us"][name] = _quartiles(cpu)
+        figures["cpu_run_medians_us"][name] = [float(np.median(r["cpu_times_us"])) for r in rows]
         figures["smoothness"][name] = float(np.median([r["smoothness"] for r in rows]))
         figures["task_error_median"][name] = float(
             np.median(np.concatenate([r["task_error"] for r in rows]))
@@ -448,22 +467,24 @@ def run_multiarm_ik_benchmark(
         learned = figures["qp_learned_us_median"]
         if "mink" in solvers:
             figures["speedup_vs_mink"] = figures["mink_us_median"] / learned
-            paired = np.concatenate(
-                [
-                    m["times_us"] / q["times_us"]
-                    for m, q in zip(results["mink"], results["qp_learned"], strict=True)
-                ]
-            )
-            figures["speedup_vs_mink_per_step"] = {
-                "median": float(np.median(paired)),
-                "quartiles": _quartiles(paired),
-                "run_medians": [
-                    float(np.median(m["times_us"] / q["times_us"]))
-                    for m, q in zip(results["mink"], results["qp_learned"], strict=True)
-                ],
-            }
+            figures["speedup_vs_mink_per_step"] = _paired_speedup(results, "times_us")
+            cpu = figures["cpu_us_median"]
+            figures["speedup_vs_mink_cpu"] = cpu["mink"] / cpu["qp_learned"]
+            figures["speedup_vs_mink_cpu_per_step"] = _paired_speedup(results, "cpu_times_us")
         figures["speedup_vs_cvxgen"] = CVXGEN_US / learned
     return figures
+
+
+def _paired_speedup(results: dict[str, list[dict]], times: str) -> dict:
+    """mink's time over the learned-row QP's, step by step (both solved within the same
+    control step of the same box path): median, quartiles and each run's median."""
+    pairs = list(zip(results["mink"], results["qp_learned"], strict=True))
+    paired = np.concatenate([m[times] / q[times] for m, q in pairs])
+    return {
+        "median": float(np.median(paired)),
+        "quartiles": _quartiles(paired),
+        "run_medians": [float(np.median(m[times] / q[times])) for m, q in pairs],
+    }
 
 
 def format_table(figures: dict) -> str:

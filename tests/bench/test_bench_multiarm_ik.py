@@ -76,3 +76,10 @@ def test_every_figure_is_produced(far_boundary) -> None:
     lower, upper = figures["speedup_vs_mink_per_step"]["quartiles"]
     assert lower <= figures["speedup_vs_mink_per_step"]["median"] <= upper
     assert len(figures["load_average_1min"]) == 2  # before, and after the one run
+    # Every solver also timed by its thread's CPU clock around the same call.
+    cpu = figures["cpu_us_median"]
+    assert set(cpu) == set(figures["cpu_quartiles_us"]) == set(SOLVERS)
+    assert all(value > 0 for value in cpu.values())
+    assert figures["speedup_vs_mink_cpu"] == pytest.approx(cpu["mink"] / cpu["qp_learned"])
+    lower, upper = figures["speedup_vs_mink_cpu_per_step"]["quartiles"]
+    assert lower <= figures["speedup_vs_mink_cpu_per_step"]["median"] <= upper
