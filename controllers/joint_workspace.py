@@ -16,11 +16,17 @@ arms is the product Π_j p_j(ʲξ_σ(j)^O) (4.3.2), compared with δ = Π_j δ_j
   the arms' end-effectors, Σ_j ‖ξ_σ(j)^O(T) - ξ_j^R‖ (4.3.3); once an intercept exists, the
   feasible point closest to the previous one (§4.6.1.3: "chosen in the vicinity of the
   previous one"). The intercept point is the centre ξ^O(T*) = mean of the reaching points.
+- Search (ours, issue 25): with ``require_each`` only the times at which every arm has a
+  point within its `ArmWorkspace.reach_radius` are evaluated: beyond it p_j < δ_j for sure,
+  so no other time can be feasible, and the likelihood of a point does not depend on which
+  others are evaluated with it, so the choice is the same, to the bit, as over every time
+  (most of a walk's 15 s path lies far from the arms: a tenth of the GMM evaluations).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import math
 from collections.abc import Sequence
@@ -30,6 +36,10 @@ import numpy as np
 
 from controllers.so3 import yaw_matrix
 from controllers.workspace import WorkspaceModel
+
+REACH_MARGIN = 1.0
+"""Log-likelihood margin of `ArmWorkspace.reach_radius` (ours): beyond the radius p_j < δ_j/e,
+far below δ_j whatever the rounding of a computed log p_j (~1e-12)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,6 +61,44 @@ class ArmWorkspace:
         rotation = yaw_matrix(self.base_yaw)
         # Rᵀ(p - b) for every row p: (p - b)ᵀR.
         return (np.asarray(points, dtype=float) - np.asarray(self.base_position)) @ rotation
+
+    @functools.cached_property
+    def reach_radius(self) -> float:
+        """m from the base beyond which log p_j < log δ_j - REACH_MARGIN: no point there is
+        feasible for this arm. For ‖ʲξ‖ = ρ ≥ r_k = ‖μ_k‖, (ʲξ - μ_k)ᵀΣ_k⁻¹(ʲξ - μ_k) ≥
+        (ρ - r_k)²/λ_max(Σ_k), so log p_j ≤ log Σ_k π_k N̄_k exp(-(ρ - r_k)²/(2λ_max(Σ_k)))
+        with N̄_k = (2π)^(-3/2)|Σ_k|^(-1/2), a bound that falls as ρ grows past max_k r_k;
+        the radius is where it meets the level (bisection, on its safe side)."""
+        gmm = self.model.gmm
+        radii = np.linalg.norm(gmm.means, axis=1)
+        spread = np.linalg.eigvalsh(gmm.covariances)[:, -1]
+        log_peak = (
+            np.log(gmm.priors)
+            - 0.5 * np.log(np.linalg.det(gmm.covariances))
+            - 0.5 * gmm.dim * math.log(2.0 * math.pi)
+        )
+        level = self.model.log_threshold - REACH_MARGIN
+
+        def bound(rho: float) -> float:
+            terms = log_peak - 0.5 * (rho - radii) ** 2 / spread
+            top = float(terms.max())
+            return top + math.log(float(np.exp(terms - top).sum()))
+
+        low = high = float(radii.max())
+        if bound(low) < level:
+            return low
+        while bound(high) >= level:
+            high = 2.0 * high + 1.0
+        for _ in range(60):
+            middle = 0.5 * (low + high)
+            low, high = (low, middle) if bound(middle) < level else (middle, high)
+        return high
+
+    def within_reach(self, points: np.ndarray) -> np.ndarray:
+        """Whether world points (..., 3) lie within `reach_radius` of the base (the rest
+        are infeasible for this arm)."""
+        offset = np.asarray(points, dtype=float) - np.asarray(self.base_position)
+        return np.einsum("...i,...i->...", offset, offset) < self.reach_radius**2
 
     def log_likelihood(self, points: np.ndarray) -> np.ndarray:
         """log p_j (4.3.1) of world points (..., 3)."""
@@ -130,25 +178,39 @@ class JointWorkspace:
             raise ValueError("need one set of reaching points per candidate time")
         if hands.shape != (len(self.arms), 3):
             raise ValueError(f"hands must be ({len(self.arms)}, 3), got {hands.shape}")
-        best, joint, feasible = self.evaluate(points)
-        candidates = np.flatnonzero(feasible)
-        if candidates.size == 0:
+        rows = self.searched_times(points)
+        best, joint, feasible = self.evaluate(points[rows])
+        feasible_rows = np.flatnonzero(feasible)  # into rows
+        if feasible_rows.size == 0:
             return None
+        candidates = rows[feasible_rows]
         perms = np.array(self.assignments())
-        assigned = points[candidates[:, None], perms[best[candidates]]]  # (C, N_R, 3)
+        assigned = points[candidates[:, None], perms[best[feasible_rows]]]  # (C, N_R, 3)
         if previous is None:
             cost = np.linalg.norm(assigned - hands, axis=-1).sum(axis=-1)
         else:
             cost = np.linalg.norm(assigned.mean(axis=1) - previous.centre, axis=-1)
         pick = int(np.argmin(cost))
-        t = candidates[pick]
+        k = feasible_rows[pick]
+        t = rows[k]
         return JointIntercept(
             float(times[t]),
             points[t].mean(axis=0),
             assigned[pick].copy(),
-            tuple(int(i) for i in perms[best[t]]),
-            float(joint[t]),
+            tuple(int(i) for i in perms[best[k]]),
+            float(joint[k]),
         )
+
+    def searched_times(self, points: np.ndarray) -> np.ndarray:
+        """The indices of the candidate times (reaching points (T, N_R, 3)) that can be
+        feasible: with ``require_each`` those at which every arm has a point within its
+        reach radius, else all (the product alone may accept a point out of one's reach)."""
+        if not self.require_each:
+            return np.arange(len(points))
+        reachable = np.ones(len(points), dtype=bool)
+        for arm in self.arms:
+            reachable &= arm.within_reach(points).any(axis=-1)
+        return np.flatnonzero(reachable)
 
 
 def place_workspaces(

@@ -11,7 +11,12 @@ from hypothesis import strategies as st
 
 from app.sim.learned_models import load_catching_workspace
 from app.sim.scene_builder import DEFAULT_TWO_ARM_OFFSET, PEDESTAL_HEIGHT
-from controllers.joint_workspace import ArmWorkspace, JointWorkspace, place_workspaces
+from controllers.joint_workspace import (
+    REACH_MARGIN,
+    ArmWorkspace,
+    JointWorkspace,
+    place_workspaces,
+)
 
 MODEL = load_catching_workspace()
 BASES = [np.array([0.0, 0.0, PEDESTAL_HEIGHT]), np.array([0.0, 0.0, PEDESTAL_HEIGHT])]
@@ -104,6 +109,56 @@ def test_an_object_that_never_enters_has_no_intercept() -> None:
     points = _straight_path(start, np.array([-0.5, 0.0, 0.0]), times)
     assert not JOINT.evaluate(points)[2].any()
     assert JOINT.choose_intercept(times, points, CENTRE + SIDES) is None
+
+
+def test_no_point_beyond_the_reach_radius_is_feasible() -> None:
+    """The radius bounds the model (`ArmWorkspace.reach_radius`): every direction just beyond
+    it and farther lies below the level by the margin, and the feasible set lies inside it."""
+    arm = JOINT.arms[1]
+    rng = np.random.default_rng(0)
+    directions = rng.normal(size=(20000, 3))
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    for scale in (1.0 + 1e-9, 1.05, 1.5, 3.0):
+        points = np.asarray(arm.base_position) + scale * arm.reach_radius * directions
+        assert not arm.within_reach(points).any()
+        assert arm.log_likelihood(points).max() < MODEL.log_threshold - REACH_MARGIN
+    inside = np.asarray(arm.base_position) + rng.uniform(-2.0, 2.0, size=(100000, 3))
+    assert arm.within_reach(inside[arm.log_likelihood(inside) > MODEL.log_threshold]).all()
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_search_chooses_what_every_time_evaluated_chooses(seed) -> None:
+    """Only the times within every arm's reach are evaluated (`searched_times`), and the
+    intercept is the one chosen over all times, to the bit (first choice and near a previous
+    one); without ``require_each`` every time is searched."""
+    rng = np.random.default_rng(seed)
+    times = np.arange(0.0, 15.0, 0.02)
+    start = CENTRE + np.array([3.5, 0.0, 0.0]) + rng.uniform(-0.5, 0.5, 3)
+    velocity = (CENTRE - start) / rng.uniform(2.0, 12.0) + rng.uniform(-0.05, 0.05, 3)
+    points = _straight_path(start, velocity, times)
+    hands = CENTRE + SIDES + np.array([-0.2, 0.0, -0.1])
+    searched = JOINT.searched_times(points)
+    assert 0 < len(searched) < len(times)
+    best, joint, feasible = JOINT.evaluate(points)
+    assert set(np.flatnonzero(feasible)) <= set(searched)
+    perms = np.array(JOINT.assignments())
+    candidates = np.flatnonzero(feasible)
+    if candidates.size == 0:
+        assert JOINT.choose_intercept(times, points, hands) is None
+        return
+    for previous in (None, JOINT.choose_intercept(times, points, hands)):
+        chosen = JOINT.choose_intercept(times, points, hands, previous)
+        assigned = points[candidates[:, None], perms[best[candidates]]]
+        if previous is None:
+            cost = np.linalg.norm(assigned - hands, axis=-1).sum(axis=-1)
+        else:
+            cost = np.linalg.norm(assigned.mean(axis=1) - previous.centre, axis=-1)
+        t = candidates[int(np.argmin(cost))]
+        assert chosen is not None and chosen.time == times[t]
+        assert chosen.log_likelihood == joint[t] and chosen.assignment == tuple(perms[best[t]])
+        assert np.array_equal(chosen.centre, points[t].mean(axis=0))
+    product_only = JointWorkspace(JOINT.arms, require_each=False)
+    assert np.array_equal(product_only.searched_times(points), np.arange(len(times)))
 
 
 def test_bad_shapes_are_refused() -> None:
