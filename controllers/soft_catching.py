@@ -43,6 +43,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from controllers import softness_kernel
 from controllers.lpv import SecondOrderLPV
 
 TABLE_3_5_GAMMA = 0.67  # the largest softness at interception in Table 3.5 (the ball)
@@ -338,6 +339,69 @@ class ViolationLines(NamedTuple):
         return min(max(0.0, left), right) if left <= right else best
 
 
+NO_ROW, HOLD_ROW = -1, -2
+"""`SoftnessBounds` row codes: no row bounds γ̈ there; γ̇ held (Alg-1-1 and 1-2 both given up)."""
+
+
+class SoftnessBounds(NamedTuple):
+    """The γ̈ interval [lo, hi] the rows of Table 3.1 leave, the rows (indices into
+    `softness_rows`' rows, or NO_ROW / HOLD_ROW) that set each end, whether the joints' rows
+    were violated the least instead (then lo = hi), and the rows given up."""
+
+    lo: float
+    hi: float
+    low_row: int
+    high_row: int
+    violated: bool
+    dropped: tuple[int, ...]
+
+
+def softness_bounds(rows: SoftnessRows, gamma_dot: float, dt: float) -> SoftnessBounds:
+    """Intersect the rows' γ̈ intervals: Alg-1-1, then Alg-1-2 (given up if the two conflict),
+    then the joints' rows, or, when no γ̈ meets those, the γ̈ that violates them the least
+    (`ViolationLines.least_violation`)."""
+    row_lo, row_hi = _intervals(rows)
+    lo, hi = -math.inf, math.inf
+    low_row = high_row = NO_ROW
+    dropped: list[int] = []
+    for i, (r_lo, r_hi) in enumerate(zip(row_lo[:2].tolist(), row_hi[:2].tolist(), strict=True)):
+        if max(lo, r_lo) > min(hi, r_hi):
+            dropped.append(i)
+            continue
+        lo, hi = max(lo, r_lo), min(hi, r_hi)
+        low_row = high_row = i
+    if not math.isfinite(hi):  # only possible if Alg-1-1 itself was dropped: hold γ̇
+        lo = hi = -gamma_dot / dt
+        high_row = HOLD_ROW
+    if rows.c.size <= 2:
+        return SoftnessBounds(lo, hi, low_row, high_row, False, tuple(dropped))
+    r_lo, r_hi = row_lo[2:], row_hi[2:]
+    i_lo, i_hi = int(r_lo.argmax()), int(r_hi.argmin())
+    k_lo, k_hi = float(r_lo[i_lo]), float(r_hi[i_hi])
+    k_low_row, k_high_row = 2 + i_lo, 2 + i_hi
+    if not k_lo >= lo:
+        k_lo, k_low_row = lo, low_row
+    if not k_hi <= hi:
+        k_hi, k_high_row = hi, high_row
+    if k_lo <= k_hi:
+        return SoftnessBounds(k_lo, k_hi, k_low_row, k_high_row, False, tuple(dropped))
+    # the arm cannot follow whatever γ̈: violate its rows the least
+    lines = ViolationLines.of(rows, slice(2, None))
+    s = lines.least_violation(lo, hi)
+    worst = lines.row_violations(s)
+    dropped += (2 + np.flatnonzero(worst > 1e-12)).tolist()
+    worst_row = 2 + int(worst.argmax())
+    return SoftnessBounds(s, s, worst_row, worst_row, True, tuple(dropped))
+
+
+def _binding_name(names: tuple[str, ...], row: int, violated: bool) -> str:
+    if row == NO_ROW:
+        return ""
+    if row == HOLD_ROW:
+        return "hold"
+    return f"{names[row]} (violated)" if violated else names[row]
+
+
 def maximise_softness(
     ds: SoftCatchingDS,
     xi: np.ndarray,
@@ -349,47 +413,32 @@ def maximise_softness(
     params: SoftnessParams,
     position_feasible: Callable[[np.ndarray], np.ndarray] | None = None,
     bisection_steps: int = 20,
+    kernel: str = "numpy",
 ) -> SoftnessStep:
     """The γ̈ of Table 3.1, exactly: a 1-D problem with linear rows, so an interval
     intersection (every row's γ̈ interval at once), then a line search for Alg-1-8.
 
     ``position_feasible`` tests hand positions (N, 3) in the intercept frame (Alg-1-8) and
-    returns N booleans.
+    returns N booleans. ``kernel`` "compiled" builds the rows and intersects them in one
+    numba call (`controllers.softness_kernel`; the same answer to rounding), "numpy" by
+    `softness_rows` and `softness_bounds`.
     """
-    rows = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
-    a, b = rows.a, rows.b
-    names = row_names(rows.c.size)
-    row_lo, row_hi = _intervals(rows)
-    lo, hi = -math.inf, math.inf
-    low_name, high_name = "", ""
-    dropped: list[str] = []
-    for i, (r_lo, r_hi) in enumerate(zip(row_lo[:2].tolist(), row_hi[:2].tolist(), strict=True)):
-        # Alg-1-1, then Alg-1-2 (given up if the two conflict)
-        if max(lo, r_lo) > min(hi, r_hi):
-            dropped.append(names[i])
-            continue
-        lo, hi = max(lo, r_lo), min(hi, r_hi)
-        low_name, high_name = names[i], names[i]
-    if not math.isfinite(hi):  # only possible if Alg-1-1 itself was dropped: hold γ̇
-        lo = hi = -gamma_dot / params.dt
-        high_name = "hold"
-    if rows.c.size > 2:
-        r_lo, r_hi = row_lo[2:], row_hi[2:]
-        i_lo, i_hi = int(r_lo.argmax()), int(r_hi.argmin())
-        k_lo, k_hi = float(r_lo[i_lo]), float(r_hi[i_hi])
-        k_low_name, k_high_name = names[2 + i_lo], names[2 + i_hi]
-        if not k_lo >= lo:
-            k_lo, k_low_name = lo, low_name
-        if not k_hi <= hi:
-            k_hi, k_high_name = hi, high_name
-        if k_lo <= k_hi:
-            lo, hi, low_name, high_name = k_lo, k_hi, k_low_name, k_high_name
-        else:  # the arm cannot follow whatever γ̈: violate its rows the least
-            lines = ViolationLines.of(rows, slice(2, None))
-            lo = hi = lines.least_violation(lo, hi)
-            worst = lines.row_violations(lo)
-            dropped += [names[2 + j] for j in np.flatnonzero(worst > 1e-12).tolist()]
-            low_name = high_name = f"{names[2 + int(worst.argmax())]} (violated)"
+    if kernel == "compiled":
+        a, b, bounds = softness_kernel.rows_and_bounds(
+            ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params
+        )
+        n_rows = 2 + 2 * limits.velocity_gain.shape[0]
+    elif kernel == "numpy":
+        rows = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+        a, b, n_rows = rows.a, rows.b, rows.c.size
+        bounds = softness_bounds(rows, gamma_dot, params.dt)
+    else:
+        raise ValueError(f"kernel must be 'numpy' or 'compiled', got {kernel!r}")
+    names = row_names(n_rows)
+    lo, hi = bounds.lo, bounds.hi
+    low_name = _binding_name(names, bounds.low_row, bounds.violated)
+    high_name = _binding_name(names, bounds.high_row, bounds.violated)
+    dropped = [names[row] for row in bounds.dropped]
     choice, binding = hi, high_name
 
     dt = params.dt

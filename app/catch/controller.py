@@ -46,6 +46,7 @@ import numpy as np
 from app.catch.hard_catching import PoseSolver
 from app.sim.perception import MotionCapture, MotionCaptureParams
 from app.sim.robot import Arm
+from controllers.box_ik_kernel import selected_kernel
 from controllers.fingers import FingerParams, step_closure
 from controllers.hard_catching import time_optimal_acceleration
 from controllers.lpv import SecondOrderLPV
@@ -197,6 +198,7 @@ class CatchingController:
         margin = self.ik.limits.margin
         self._q_low, self._q_high = arm.q_min + margin, arm.q_max - margin
         self.rng = rng
+        self._softness_kernel = selected_kernel()  # the softness step's, as the IK's
         self.capture = MotionCapture(self.params.capture, rng)
         self.predictor = BallisticPredictor(self.params.prediction)
         self.reset()
@@ -470,7 +472,7 @@ class CatchingController:
         )
         step = maximise_softness(
             self.ds, xi, xi_dot, obj, self.gamma, self.gamma_dot, limits, p.softness,
-            lambda local: self.feasible(local + origin),
+            lambda local: self.feasible(local + origin), kernel=self._softness_kernel,
         )  # fmt: skip
         self.gamma, self.gamma_dot = step.gamma, step.gamma_dot
         xi_ddot = step.xi_ddot

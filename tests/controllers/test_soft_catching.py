@@ -195,6 +195,37 @@ def test_softness_step_is_the_solution_of_the_general_linear_program(catching_ds
     assert feasible_cases > 20 and infeasible_cases > 20
 
 
+def test_compiled_softness_step_agrees_with_the_numpy_path(catching_ds, rng) -> None:
+    """`controllers.softness_kernel`: the same γ̈ to rounding, the same binding constraint and
+    dropped rows, where the rows can be met and where the arm's cannot, with the workspace
+    binding or not, and without joint rows."""
+    params = SoftnessParams(upsilon=5.0)
+    none = np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0)
+    no_joints = KinematicLimits(*none, *none[:2], np.zeros(0))
+    bindings = set()
+    for i in range(300):
+        xi, xi_dot, obj, gamma, gamma_dot, limits, radius = _random_problem(rng, catching_ds)
+        if i % 20 == 0:
+            limits = no_joints
+        if i % 3 == 0:  # the workspace's edge through ξ[i+1] at γ̈ = 0: Alg-1-8 may bind
+            a = softness_rows(catching_ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params).a
+            radius = np.linalg.norm(xi + params.dt * (xi_dot + params.dt * a))
+
+        def feasible(x, radius=radius):
+            return np.linalg.norm(x, axis=-1) <= radius
+
+        problem = (catching_ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params, feasible)
+        reference = maximise_softness(*problem)
+        compiled = maximise_softness(*problem, kernel="compiled")
+        assert compiled.binding == reference.binding
+        assert compiled.dropped == reference.dropped
+        assert compiled.gamma_ddot == pytest.approx(reference.gamma_ddot, rel=1e-9, abs=1e-9)
+        np.testing.assert_allclose(compiled.xi_ddot, reference.xi_ddot, rtol=1e-9, atol=1e-9)
+        bindings.add(reference.binding.split(" joint")[0].split(" (")[0])
+        bindings.add("violated" if reference.binding.endswith("(violated)") else "met")
+    assert {"alg-1-6", "alg-1-7", "workspace", "violated", "met"} <= bindings, bindings
+
+
 def test_ik_map_is_the_ik_solution_when_no_bound_is_active(rng) -> None:
     weights = IKWeights()
     ik = VelocityIK(

@@ -1,0 +1,193 @@
+"""The softness step of Table 3.1 compiled with numba: its rows and their intersection in one
+call (issue 25), for `controllers.soft_catching.maximise_softness` with ``kernel="compiled"``.
+
+The same problem and the same algorithm as the numpy path (`softness_rows`, then
+`softness_bounds`): ξ̈[i+1] = a + bγ̈ from Eq. 3.3.5 at γ[i+1] = γ + γ̇Δt, γ̇[i+1] = γ̇, the
+rows lo <= c + dγ̈ <= hi of Alg-1-1, Alg-1-2 and each joint's Alg-1-6/7, each row's γ̈
+interval, their intersection in the same order, and, when the joints' rows cannot all be
+met, the least largest relative violation (`ViolationLines`). Only rounding differs (sums in
+index order where numpy calls BLAS), so the numpy path stays the default and the reference,
+and the tests compare the two. The scheduled matrices A_1(θ), A_2(θ) come from the LPV
+model as on the numpy path, and the workspace search (Alg-1-8) stays in Python.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from controllers.box_ik_kernel import NEEDS_NUMBA
+
+if TYPE_CHECKING:
+    from controllers.soft_catching import (
+        KinematicLimits,
+        ObjectState,
+        SoftCatchingDS,
+        SoftnessBounds,
+        SoftnessParams,
+    )
+
+CONSTANT_SLOPE = 1e-15
+"""|d| below this: the row does not depend on γ̈ (as `soft_catching._intervals`)."""
+
+
+@functools.cache
+def compiled_softness() -> Callable:
+    """`_softness` compiled (numba is imported here, so the numpy path never loads it)."""
+    try:
+        import numba
+    except ImportError:
+        raise ValueError(NEEDS_NUMBA) from None
+    global _least_violation  # the compiled caller must see a compiled callee
+    _least_violation = numba.njit(cache=True)(_least_violation)
+    return numba.njit(cache=True)(_softness)
+
+
+def rows_and_bounds(
+    ds: SoftCatchingDS,
+    xi: np.ndarray,
+    xi_dot: np.ndarray,
+    obj: ObjectState,
+    gamma: float,
+    gamma_dot: float,
+    limits: KinematicLimits,
+    params: SoftnessParams,
+) -> tuple[np.ndarray, np.ndarray, SoftnessBounds]:
+    """a, b of ξ̈[i+1] = a + bγ̈ and the `SoftnessBounds` of the rows, in one compiled call."""
+    from controllers.soft_catching import SoftnessBounds
+
+    a1, a2 = ds.matrices(xi, xi_dot)
+    dim, joints = xi.shape[0], limits.velocity_gain.shape[0]
+    a, b = np.empty(dim), np.empty(dim)
+    dropped = np.zeros(2 + 2 * joints, np.bool_)
+    lo, hi, low_row, high_row, violated = compiled_softness()(
+        np.ascontiguousarray(a1), np.ascontiguousarray(a2), xi, xi_dot, obj.position,
+        obj.velocity, obj.acceleration, float(gamma), float(gamma_dot), params.dt,
+        params.gamma_min, params.gamma_max, params.upsilon, limits.velocity_gain,
+        limits.velocity_offset, limits.velocity_low, limits.velocity_high,
+        limits.acceleration_gain, limits.acceleration_offset, limits.acceleration_max,
+        a, b, dropped,
+    )  # fmt: skip
+    rows = tuple(np.flatnonzero(dropped).tolist())
+    return a, b, SoftnessBounds(lo, hi, low_row, high_row, violated, rows)
+
+
+def _softness(a1, a2, xi, xi_dot, p, v, acc, gamma, gamma_dot, dt, gamma_min, gamma_max,
+              upsilon, vel_gain, vel_offset, vel_low, vel_high, acc_gain, acc_offset,
+              acc_max, a, b, dropped):  # fmt: skip
+    """Writes a, b and the dropped rows; returns (lo, hi, low_row, high_row, violated) with
+    the row codes of `SoftnessBounds` (-1 no row, -2 γ̇ held)."""
+    dim, joints = xi.shape[0], vel_gain.shape[0]
+    n = 2 + 2 * joints
+    g_pred = gamma + gamma_dot * dt
+    for i in range(dim):  # Eq. 3.3.5 at γ̈ = 0, and its slope in γ̈
+        position_term = velocity_term = a1p = a2p = a2v = 0.0
+        for j in range(dim):
+            position_term += a1[i, j] * (xi[j] - g_pred * p[j])
+            velocity_term += a2[i, j] * (xi_dot[j] - (g_pred * v[j] + gamma_dot * p[j]))
+            a1p += a1[i, j] * p[j]
+            a2p += a2[i, j] * p[j]
+            a2v += a2[i, j] * v[j]
+        feedforward = g_pred * acc[i] + 2.0 * gamma_dot * v[i]
+        a[i] = feedforward + position_term + velocity_term
+        b[i] = p[i] + dt * (2.0 * v[i] - a2p) + dt * dt * (acc[i] - a1p - a2v)
+    c, d, lo_r, hi_r = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    c[0], d[0], lo_r[0], hi_r[0] = g_pred, dt * dt, gamma_min, gamma_max
+    c[1], d[1], lo_r[1], hi_r[1] = gamma_dot, dt, -upsilon, upsilon
+    for k in range(joints):  # each joint's Alg-1-6 row, then its Alg-1-7 row
+        cv = dv = ca = da = 0.0
+        for j in range(dim):
+            cv += vel_gain[k, j] * (xi_dot[j] + dt * a[j])
+            dv += vel_gain[k, j] * (dt * b[j])
+            ca += acc_gain[k, j] * a[j]
+            da += acc_gain[k, j] * b[j]
+        r = 2 + 2 * k
+        c[r], d[r], lo_r[r], hi_r[r] = cv + vel_offset[k], dv, vel_low[k], vel_high[k]
+        c[r + 1], d[r + 1] = ca + acc_offset[k], da
+        lo_r[r + 1], hi_r[r + 1] = -acc_max[k], acc_max[k]
+    row_lo, row_hi = np.empty(n), np.empty(n)
+    for r in range(n):
+        if abs(d[r]) < CONSTANT_SLOPE:
+            holds = lo_r[r] <= c[r] <= hi_r[r]
+            row_lo[r] = -math.inf if holds else math.inf
+            row_hi[r] = math.inf if holds else -math.inf
+        else:
+            first, second = (lo_r[r] - c[r]) / d[r], (hi_r[r] - c[r]) / d[r]
+            row_lo[r], row_hi[r] = min(first, second), max(first, second)
+    lo, hi = -math.inf, math.inf
+    low_row = high_row = -1
+    for r in range(2):  # Alg-1-1, then Alg-1-2 (given up if the two conflict)
+        if max(lo, row_lo[r]) > min(hi, row_hi[r]):
+            dropped[r] = True
+            continue
+        lo, hi = max(lo, row_lo[r]), min(hi, row_hi[r])
+        low_row = high_row = r
+    if not math.isfinite(hi):  # only possible if Alg-1-1 itself was dropped: hold γ̇
+        lo = hi = -gamma_dot / dt
+        high_row = -2
+    if joints == 0:
+        return lo, hi, low_row, high_row, False
+    i_lo, i_hi = 2, 2
+    for r in range(3, n):  # first largest lower end, first smallest upper end
+        if row_lo[r] > row_lo[i_lo]:
+            i_lo = r
+        if row_hi[r] < row_hi[i_hi]:
+            i_hi = r
+    k_lo, k_hi, k_low_row, k_high_row = row_lo[i_lo], row_hi[i_hi], i_lo, i_hi
+    if not k_lo >= lo:
+        k_lo, k_low_row = lo, low_row
+    if not k_hi <= hi:
+        k_hi, k_high_row = hi, high_row
+    if k_lo <= k_hi:
+        return k_lo, k_hi, k_low_row, k_high_row, False
+    # the arm cannot follow whatever γ̈: violate its rows the least
+    m = n - 2
+    lp, lq = np.empty(2 * m), np.empty(2 * m)
+    for k in range(m):
+        r = 2 + k
+        scale = max(0.5 * (hi_r[r] - lo_r[r]), 1e-9)
+        lp[k], lq[k] = (c[r] - hi_r[r]) / scale, d[r] / scale
+        lp[m + k], lq[m + k] = (lo_r[r] - c[r]) / scale, -d[r] / scale
+    s = _least_violation(lp, lq, lo, hi)
+    worst_row, worst = 2, -1.0
+    for k in range(m):
+        violation = max(max(lp[k] + lq[k] * s, lp[m + k] + lq[m + k] * s), 0.0)
+        if violation > 1e-12:
+            dropped[2 + k] = True
+        if violation > worst:
+            worst_row, worst = 2 + k, violation
+    return s, s, worst_row, worst_row, True
+
+
+def _least_violation(p, q, lo, hi):
+    """`ViolationLines.least_violation` on the lines (p, q)."""
+    crossing = math.inf
+    rising = falling = False
+    for i in range(p.shape[0]):
+        if q[i] > 0.0:
+            rising = True
+            largest = -math.inf
+            for j in range(p.shape[0]):
+                if q[j] < 0.0:
+                    largest = max(largest, (p[j] - p[i]) / (q[i] - q[j]))
+            crossing = min(crossing, largest)
+        elif q[i] < 0.0:
+            falling = True
+    if rising and falling:  # where the rising envelope overtakes the falling one
+        crossing = min(max(crossing, lo), hi)
+    best = crossing if rising and falling else (lo if rising else hi)
+    least = 0.0
+    for i in range(p.shape[0]):
+        least = max(least, p[i] + q[i] * best)
+    least += 1e-12
+    left, right = lo, hi
+    for i in range(p.shape[0]):
+        if q[i] < 0.0:
+            left = max(left, (least - p[i]) / q[i])
+        elif q[i] > 0.0:
+            right = min(right, (least - p[i]) / q[i])
+    return min(max(0.0, left), right) if left <= right else best
