@@ -17,7 +17,10 @@ controller's and the physics' medians and their ratio (`app.bench.step_cost`), a
 controller's parts: the coordination, the IK (its rows and QP, `DualArmTelemetry.solve_us`)
 and the rest of the scene's step (the object's pose, the marker stream, the hands' goals and
 measured motion, the palms' turns, the records, and with telemetry the IK's Γ of the other
-source and exact clearance: each step's time less the other two), and
+source and exact clearance: each step's time less the other two); the IK's whole call
+(``ik_call``: its rows and QP, and after them the tracking error and telemetry it reports)
+and the scene's own glue (``glue``: each step's time less the coordination and the IK's
+call: the object, the markers, the goals, the measured motion, the turns, the records), and
 beside them each arm's joint controller (`app.sim.joint_control`, run by the simulation
 after the controller; issue 23's budget is 30 µs). The machine is shared: the load average
 at the start is reported beside the figures, and only the ratios are comparable between runs.
@@ -66,6 +69,16 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
         return out
 
     task.coordinator.step = timed_coordination
+    ik_call_us: list[float] = []
+    solve = task.ik.solve
+
+    def timed_ik(*args):
+        start = time.perf_counter_ns()
+        out = solve(*args)
+        ik_call_us.append((time.perf_counter_ns() - start) / 1e3)
+        return out
+
+    task.ik.solve = timed_ik
     joint_control_us: list[float] = []
     for arm in sim.arms:
         arm.apply_joint_control = _timed_joint_control(arm, joint_control_us)
@@ -93,6 +106,8 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
         "coordinator_us": coordinator,
         "ik_us": np.array(ik_us),
         "rest_us": controller[:n] - coordinator[:n] - np.array(ik_us),
+        "ik_call_us": np.array(ik_call_us[:n]),
+        "glue_us": controller[:n] - coordinator[:n] - np.array(ik_call_us[:n]),
         "joint_control_us": np.array(joint_control_us),
         "step_us": np.array(step_us),
         "control_dt_s": sim.control_dt,
@@ -157,7 +172,7 @@ def run_dual_benchmark(walks: int = 3, speed: float = 1.25, seed: int = 0) -> di
         figures[f"coordinator_us_median{suffix}"] = float(
             np.median(np.concatenate([r["coordinator_us"] for r in chosen]))
         )
-        for part in ("ik", "rest", "joint_control"):
+        for part in ("ik", "rest", "ik_call", "glue", "joint_control"):
             figures[f"{part}_us_median{suffix}"] = float(
                 np.median(np.concatenate([r[f"{part}_us"] for r in chosen]))
             )
@@ -169,7 +184,8 @@ def format_table(figures: dict[str, Any]) -> str:
         f"{figures['command']}: {figures['walks']} box walk-ins at {figures['speed_m_s']} m/s, "
         f"one CPU, load {figures['load_average_1min_at_start']:.1f} at the start",
         f"{'':<22}{'RTF':>7}{'median':>8}{'CPU':>6}{'control µs':>12}{'physics µs':>12}"
-        f"{'ctrl/phys':>11}{'coord µs':>10}{'IK µs':>9}{'rest µs':>9}{'joint ctrl µs':>15}",
+        f"{'ctrl/phys':>11}{'coord µs':>10}{'IK µs':>9}{'rest µs':>9}{'IK call µs':>12}"
+        f"{'glue µs':>9}{'joint ctrl µs':>15}",
     ]
     for label, suffix in (("as the scene runs", ""), ("with telemetry", "_with_telemetry")):
         lines.append(
@@ -182,6 +198,8 @@ def format_table(figures: dict[str, Any]) -> str:
             f"{figures[f'coordinator_us_median{suffix}']:>10.0f}"
             f"{figures[f'ik_us_median{suffix}']:>9.0f}"
             f"{figures[f'rest_us_median{suffix}']:>9.0f}"
+            f"{figures[f'ik_call_us_median{suffix}']:>12.0f}"
+            f"{figures[f'glue_us_median{suffix}']:>9.0f}"
             f"{figures[f'joint_control_us_median{suffix}']:>15.0f}"
         )
     lines.append(
