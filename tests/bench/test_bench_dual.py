@@ -12,9 +12,11 @@ def test_the_step_is_split_into_its_parts() -> None:
     for suffix in ("", "_with_telemetry"):
         assert figures[f"ik_call_us_median{suffix}"] >= figures[f"ik_us_median{suffix}"]
         assert figures[f"glue_us_median{suffix}"] <= figures[f"rest_us_median{suffix}"]
-        assert 0 < figures[f"coordinator_us_median{suffix}"] < figures[
-            f"controller_step_us_median{suffix}"
-        ]
+        assert (
+            0
+            < figures[f"coordinator_us_median{suffix}"]
+            < figures[f"controller_step_us_median{suffix}"]
+        )
     assert figures["simulated_s"] == figures["simulated_s_with_telemetry"] > 0
     assert figures["grasps"] == figures["grasps_with_telemetry"] <= 1
     assert "IK call µs" in format_table(figures)
