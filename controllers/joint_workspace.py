@@ -17,10 +17,10 @@ arms is the product Π_j p_j(ʲξ_σ(j)^O) (4.3.2), compared with δ = Π_j δ_j
   feasible point closest to the previous one (§4.6.1.3: "chosen in the vicinity of the
   previous one"). The intercept point is the centre ξ^O(T*) = mean of the reaching points.
 - Search (ours, issue 25): with ``require_each`` only the times at which every arm has a
-  point within its `ArmWorkspace.reach_radius` are evaluated: beyond it p_j < δ_j for sure,
-  so no other time can be feasible, and the likelihood of a point does not depend on which
-  others are evaluated with it, so the choice is the same, to the bit, as over every time
-  (most of a walk's 15 s path lies far from the arms: a tenth of the GMM evaluations).
+  point within its reach (`ArmWorkspace.within_reach`) are evaluated: beyond it p_j < δ_j
+  for sure, so no other time can be feasible, and the likelihood of a point does not depend
+  on which others are evaluated with it, so the choice is the same, to the bit, as over
+  every time (most of a carried object's 15 s path lies out of the arms' reach).
 """
 
 from __future__ import annotations
@@ -38,8 +38,8 @@ from controllers.so3 import yaw_matrix
 from controllers.workspace import WorkspaceModel
 
 REACH_MARGIN = 1.0
-"""Log-likelihood margin of `ArmWorkspace.reach_radius` (ours): beyond the radius p_j < δ_j/e,
-far below δ_j whatever the rounding of a computed log p_j (~1e-12)."""
+"""Log-likelihood margin of an arm's reach (ours, `ArmWorkspace.within_reach`): beyond it
+p_j < δ_j/e, far below δ_j whatever the rounding of a computed log p_j (~1e-12)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,28 +63,28 @@ class ArmWorkspace:
         return (np.asarray(points, dtype=float) - np.asarray(self.base_position)) @ rotation
 
     @functools.cached_property
-    def reach_radius(self) -> float:
-        """m from the base beyond which log p_j < log δ_j - REACH_MARGIN: no point there is
-        feasible for this arm. For ‖ʲξ‖ = ρ ≥ r_k = ‖μ_k‖, (ʲξ - μ_k)ᵀΣ_k⁻¹(ʲξ - μ_k) ≥
-        (ρ - r_k)²/λ_max(Σ_k), so log p_j ≤ log Σ_k π_k N̄_k exp(-(ρ - r_k)²/(2λ_max(Σ_k)))
-        with N̄_k = (2π)^(-3/2)|Σ_k|^(-1/2), a bound that falls as ρ grows past max_k r_k;
-        the radius is where it meets the level (bisection, on its safe side)."""
+    def _log_peaks(self) -> np.ndarray:
+        """log π_k N̄_k, N̄_k = (2π)^(-3/2)|Σ_k|^(-1/2): each weighted component's peak."""
         gmm = self.model.gmm
-        radii = np.linalg.norm(gmm.means, axis=1)
-        spread = np.linalg.eigvalsh(gmm.covariances)[:, -1]
-        log_peak = (
+        return (
             np.log(gmm.priors)
             - 0.5 * np.log(np.linalg.det(gmm.covariances))
             - 0.5 * gmm.dim * math.log(2.0 * math.pi)
         )
-        level = self.model.log_threshold - REACH_MARGIN
 
-        def bound(rho: float) -> float:
-            terms = log_peak - 0.5 * (rho - radii) ** 2 / spread
+    def _limit(self, centres: np.ndarray, spreads: np.ndarray) -> float:
+        """The smallest s (bisection, on its safe side) from which the bound
+        log Σ_k π_k N̄_k exp(-(s - c_k)²/(2 σ_k²)) lies below log δ_j - REACH_MARGIN; it
+        falls as s grows past max_k c_k (c_k, σ_k²: ``centres``, ``spreads``)."""
+        level = self.model.log_threshold - REACH_MARGIN
+        peaks = self._log_peaks
+
+        def bound(at: float) -> float:
+            terms = peaks - 0.5 * (at - centres) ** 2 / spreads
             top = float(terms.max())
             return top + math.log(float(np.exp(terms - top).sum()))
 
-        low = high = float(radii.max())
+        low = high = float(centres.max())
         if bound(low) < level:
             return low
         while bound(high) >= level:
@@ -94,11 +94,42 @@ class ArmWorkspace:
             low, high = (low, middle) if bound(middle) < level else (middle, high)
         return high
 
+    @functools.cached_property
+    def reach_radius(self) -> float:
+        """m from the base beyond which log p_j < log δ_j - REACH_MARGIN: no point there is
+        feasible for this arm. For ‖ʲξ‖ = ρ ≥ r_k = ‖μ_k‖, (ʲξ - μ_k)ᵀΣ_k⁻¹(ʲξ - μ_k) ≥
+        (ρ - r_k)²/λ_max(Σ_k), so log p_j ≤ log Σ_k π_k N̄_k exp(-(ρ - r_k)²/(2λ_max(Σ_k)))."""
+        gmm = self.model.gmm
+        return self._limit(
+            np.linalg.norm(gmm.means, axis=1), np.linalg.eigvalsh(gmm.covariances)[:, -1]
+        )
+
+    @functools.cached_property
+    def reach_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper corners (base frame, m) of a box outside which log p_j < log δ_j -
+        REACH_MARGIN. Along a unit axis u, the half-space uᵀʲξ ≥ s holds no point nearer
+        μ_k than (ʲξ - μ_k)ᵀΣ_k⁻¹(ʲξ - μ_k) = (s - uᵀμ_k)²/(uᵀΣ_k u) (the quadratic's
+        minimum over the half-space), so log p_j ≤ log Σ_k π_k N̄_k exp(-(s - uᵀμ_k)²/(2uᵀΣ_k u))
+        there: tighter than the sphere (for the iiwa's model ±1.1 m across, from 0.24 m
+        below the base to 1.48 m above it, where the sphere's radius is 1.71 m)."""
+        gmm = self.model.gmm
+        corners = []
+        for sign in (-1.0, 1.0):
+            corners.append(
+                np.array([
+                    sign * self._limit(sign * gmm.means[:, i], gmm.covariances[:, i, i])
+                    for i in range(gmm.dim)
+                ])
+            )  # fmt: skip
+        return corners[0], corners[1]
+
     def within_reach(self, points: np.ndarray) -> np.ndarray:
-        """Whether world points (..., 3) lie within `reach_radius` of the base (the rest
-        are infeasible for this arm)."""
-        offset = np.asarray(points, dtype=float) - np.asarray(self.base_position)
-        return np.einsum("...i,...i->...", offset, offset) < self.reach_radius**2
+        """Whether world points (..., 3) lie within `reach_radius` of the base and inside
+        `reach_box` (the rest are infeasible for this arm)."""
+        local = self.to_base(points)
+        lower, upper = self.reach_box
+        inside = np.all((local > lower) & (local < upper), axis=-1)
+        return inside & (np.einsum("...i,...i->...", local, local) < self.reach_radius**2)
 
     def log_likelihood(self, points: np.ndarray) -> np.ndarray:
         """log p_j (4.3.1) of world points (..., 3)."""

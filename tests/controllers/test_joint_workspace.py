@@ -112,8 +112,9 @@ def test_an_object_that_never_enters_has_no_intercept() -> None:
 
 
 def test_no_point_beyond_the_reach_radius_is_feasible() -> None:
-    """The radius bounds the model (`ArmWorkspace.reach_radius`): every direction just beyond
-    it and farther lies below the level by the margin, and the feasible set lies inside it."""
+    """The sphere and the box bound the model (`ArmWorkspace.reach_radius`, `reach_box`):
+    every point just beyond either and farther lies below the level by the margin, and the
+    feasible set lies inside both."""
     arm = JOINT.arms[1]
     rng = np.random.default_rng(0)
     directions = rng.normal(size=(20000, 3))
@@ -122,6 +123,14 @@ def test_no_point_beyond_the_reach_radius_is_feasible() -> None:
         points = np.asarray(arm.base_position) + scale * arm.reach_radius * directions
         assert not arm.within_reach(points).any()
         assert arm.log_likelihood(points).max() < MODEL.log_threshold - REACH_MARGIN
+    lower, upper = arm.reach_box
+    for axis in range(3):  # every face of the box and beyond it
+        for side, face in ((-1.0, lower[axis]), (1.0, upper[axis])):
+            local = rng.uniform(lower, upper, size=(20000, 3))
+            local[:, axis] = face + side * rng.uniform(1e-9, 1.0, 20000)
+            points = np.asarray(arm.base_position) + local
+            assert not arm.within_reach(points).any()
+            assert arm.log_likelihood(points).max() < MODEL.log_threshold - REACH_MARGIN
     inside = np.asarray(arm.base_position) + rng.uniform(-2.0, 2.0, size=(100000, 3))
     assert arm.within_reach(inside[arm.log_likelihood(inside) > MODEL.log_threshold]).all()
 
