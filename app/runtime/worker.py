@@ -26,6 +26,7 @@ from __future__ import annotations
 import atexit
 import collections
 import contextlib
+import gc
 import logging
 import multiprocessing
 import pickle
@@ -149,6 +150,19 @@ def run_worker(
     ``commands`` (None, or the pipe's end, stops it), the listener's calls to ``out``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C: the server stops us in order
     memory.return_large_blocks_to_the_os()
+    try:
+        _simulate(scene, seed, paused, scene_count, commands, out)
+    finally:
+        # The scene's objects freed before the interpreter's exit, which leaves frozen
+        # objects and cycles alive: nanobind (proxsuite's bindings) then printed "leaked 1
+        # instances! … proxqp.dense.QP" and 20 types at a dual worker's every stop.
+        memory.release_frozen()
+        gc.collect()
+
+
+def _simulate(
+    scene: str, seed: int, paused: bool, scene_count: int, commands: Connection, out: Connection
+) -> None:
     app = DemoApp(scene, seed=seed, paused=paused)
     listener = PipeListener(out)
     logging.getLogger("app").addHandler(ForwardedErrors(listener))

@@ -149,3 +149,16 @@ def test_no_child_process_is_left_after_the_server_stops() -> None:
         demo.stop()
     assert not worker.is_alive()
     assert _children_of(os.getpid()) == []
+
+
+def test_a_stopped_dual_worker_frees_its_scene_before_it_exits(capfd) -> None:
+    # Its frozen objects and cycles alive at the interpreter's exit made nanobind (proxsuite's
+    # bindings) print "nanobind: leaked 1 instances! ... proxqp.dense.QP" in the terminal.
+    demo = DemoServer("dual", port=0, worker=True).start()
+    try:
+        with connected(demo):
+            assert wait_for(lambda: demo.pump.frames_rendered > 10, STARTUP)
+    finally:
+        demo.stop()
+    assert demo.link.process is None or not demo.link.process.is_alive()
+    assert "leaked" not in capfd.readouterr().err
