@@ -479,11 +479,13 @@ PAGES: tuple[Page, ...] = (
         (
             Section(
                 "Clients, real-time factor, update interval, memory",
-                ("load", "load_compiled", "load_soak", "load_replays_in_server"),
+                ("load", "load_compiled", "load_soak", "load_soak_dual", "load_replays_in_server"),
                 side_by_side,
                 "`load_replays_in_server` ran with Compare's replays in the server's own "
                 "interpreter (at its recorded commit); the others with the replays in their "
-                "worker process (`app.catch.trial.REPLAYS`).",
+                "worker process (`app.catch.trial.REPLAYS`). `load_soak_dual` is the two-arm "
+                "scene for 30 min with its simulation in a worker process (`worker_rss_*`: "
+                "its memory), run while other work shared the 2 cores (its `load_average_1min`).",
             ),
             Section(
                 "Every scene, 32 and 64 clients, the simulation in its worker",
