@@ -15,7 +15,6 @@ judged once, SUCCESS_DELAY after the intercept time.
 from __future__ import annotations
 
 import dataclasses
-from collections import deque
 from typing import Any
 
 import mujoco
@@ -86,7 +85,7 @@ class CatchTask(Task):
         (Alg-1-6/7) and the least violation was taken."""
         self.message = ""
         self.last_throw: Throw | None = None
-        self.history: deque[tuple[float, float, float, float]] = self.telemetry_history()
+        self.history = self.telemetry_history(4)  # t, γ, hand-object distance, relative speed
 
     def on_reset(self) -> None:
         self.catcher.rng = self.sim.rng

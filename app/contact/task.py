@@ -10,7 +10,6 @@ once, at x^c. Plots: normal distance, normal velocity (with δ), contact force.
 from __future__ import annotations
 
 import dataclasses
-from collections import deque
 
 import mujoco
 import numpy as np
@@ -93,7 +92,7 @@ class SurfaceContactTask(Task):
         self.controller = ContactController(
             self.sim.arms[0], self.board_body, self.board_geom, self.sim.rng
         )
-        self.history: deque[tuple[float, float, float, float]] = self.telemetry_history()
+        self.history = self.telemetry_history(4)  # t, normal distance, normal speed, force
 
     def on_reset(self) -> None:
         self.set_board(BOARD_HOME, np.eye(3))

@@ -5,7 +5,6 @@ and tests all drive this same object."""
 from __future__ import annotations
 
 import abc
-import collections
 import dataclasses
 from collections.abc import Callable
 from typing import ClassVar
@@ -13,6 +12,7 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
+from app.core.history import TelemetryHistory
 from app.sim.joint_control import JointControlMode
 from app.sim.scene_builder import ArmPlacement
 from app.sim.simulation import Simulation
@@ -69,9 +69,10 @@ class Task(abc.ABC):
         """Control steps in HISTORY_SECONDS: the rows a telemetry history holds."""
         return round(HISTORY_SECONDS / self.sim.control_dt)
 
-    def telemetry_history(self) -> collections.deque:
-        """An empty per-step telemetry history holding HISTORY_SECONDS of control steps."""
-        return collections.deque(maxlen=self.history_steps)
+    def telemetry_history(self, columns: int) -> TelemetryHistory:
+        """An empty per-step telemetry history of ``columns`` numbers a step, holding
+        HISTORY_SECONDS of control steps (the plots read it whole, ten times a second)."""
+        return TelemetryHistory(self.history_steps, columns)
 
     def reset(self) -> None:
         self.sim.reset()

@@ -58,7 +58,6 @@ import math
 import mujoco
 import numpy as np
 
-from app.core.history import TelemetryHistory
 from app.core.parameters import finite_vector
 from app.core.task import CameraPreset, Task
 from app.dual.attempt import FLIGHT_S, WALK_SETTLE_S, Attempt, GeomRoles
@@ -220,7 +219,7 @@ class DualTask(Task):
             boundary=self.boundary,
         )
         # t, τ₁, τ₂, γ and each hand's gap per step, in an array the plots copy at once.
-        self.history = TelemetryHistory(self.history_steps, HISTORY_COLUMNS)
+        self.history = self.telemetry_history(HISTORY_COLUMNS)
         self.captures = 0
         self.roles = GeomRoles.of(self.sim.model, [p.prefix for p in self.placements])
         self.sim.after_step = self._watch

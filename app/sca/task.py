@@ -15,7 +15,6 @@ learned and exact Γ, the exact clearance and its witness points, the QP's time.
 from __future__ import annotations
 
 import dataclasses
-from collections import deque
 
 import mujoco
 import numpy as np
@@ -64,7 +63,7 @@ class DualReachTask(Task):
             DualArmIKParams(source=source, solver=self.params.solver),
             boundary=self.boundary,
         )
-        self.history: deque[tuple[float, ...]] = self.telemetry_history()
+        self.history = self.telemetry_history(5)  # t, Γ learned, Γ exact, clearance, QP µs
 
     def on_reset(self) -> None:
         self.targets = [arm.site_pose() for arm in self.sim.arms]
