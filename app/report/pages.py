@@ -493,7 +493,9 @@ PAGES: tuple[Page, ...] = (
                 load_matrix,
                 "What `serve` runs: the simulation in a worker process; each scene served to "
                 "32 clients (3 driving) for 60 s with the numpy IK and with the compiled "
-                "kernel, then 64 clients on catch and dual; run back to back on 2 cores.",
+                "kernel, then 64 clients on catch and dual; on 2 cores, the clients' process "
+                "on the same machine (each file's commit below: the two-arm rows were rerun "
+                "after the two-arm frames got lighter).",
             ),
             Section(
                 "The simulation in a worker process or in the server's (issue 25)",
