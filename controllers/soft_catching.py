@@ -424,9 +424,10 @@ def maximise_softness(
     `softness_rows` and `softness_bounds`.
     """
     if kernel == "compiled":
-        a, b, bounds = softness_kernel.rows_and_bounds(
+        a, b, fields = softness_kernel.rows_and_bounds(
             ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params
         )
+        bounds = SoftnessBounds(*fields)
         n_rows = 2 + 2 * limits.velocity_gain.shape[0]
     elif kernel == "numpy":
         rows = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)

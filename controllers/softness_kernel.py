@@ -27,7 +27,6 @@ if TYPE_CHECKING:
         KinematicLimits,
         ObjectState,
         SoftCatchingDS,
-        SoftnessBounds,
         SoftnessParams,
     )
 
@@ -56,10 +55,10 @@ def rows_and_bounds(
     gamma_dot: float,
     limits: KinematicLimits,
     params: SoftnessParams,
-) -> tuple[np.ndarray, np.ndarray, SoftnessBounds]:
-    """a, b of ξ̈[i+1] = a + bγ̈ and the `SoftnessBounds` of the rows, in one compiled call."""
-    from controllers.soft_catching import SoftnessBounds
-
+) -> tuple[np.ndarray, np.ndarray, tuple[float, float, int, int, bool, tuple[int, ...]]]:
+    """a, b of ξ̈[i+1] = a + bγ̈ and the fields of the rows' `SoftnessBounds` (lo, hi, the
+    binding rows, whether the joints' rows were violated, the rows dropped), in one compiled
+    call (the caller builds the bounds: this module does not import `soft_catching`)."""
     a1, a2 = ds.matrices(xi, xi_dot)
     dim, joints = xi.shape[0], limits.velocity_gain.shape[0]
     a, b = np.empty(dim), np.empty(dim)
@@ -73,7 +72,7 @@ def rows_and_bounds(
         a, b, dropped,
     )  # fmt: skip
     rows = tuple(np.flatnonzero(dropped).tolist())
-    return a, b, SoftnessBounds(lo, hi, low_row, high_row, violated, rows)
+    return a, b, (lo, hi, low_row, high_row, violated, rows)
 
 
 def _softness(a1, a2, xi, xi_dot, p, v, acc, gamma, gamma_dot, dt, gamma_min, gamma_max,
