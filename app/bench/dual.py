@@ -36,13 +36,13 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from app.bench.step_cost import physics_step_us, ratio_figures, timed_control
 from app.dual.task import DualTask
-from app.sim.robot import Arm
 from controllers.box_ik_kernel import selected_kernel
 
 TARGET_REAL_TIME_FACTOR = {"numpy": 3.0, "compiled": 4.0}
@@ -60,28 +60,12 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
     sim = task.sim
     controller_us = timed_control(sim)
     coordinator_us: list[float] = []
-    step = task.coordinator.step
-
-    def timed_coordination(*args):
-        start = time.perf_counter_ns()
-        out = step(*args)
-        coordinator_us.append((time.perf_counter_ns() - start) / 1e3)
-        return out
-
-    task.coordinator.step = timed_coordination
+    task.coordinator.step = _timed(task.coordinator.step, coordinator_us)
     ik_call_us: list[float] = []
-    solve = task.ik.solve
-
-    def timed_ik(*args):
-        start = time.perf_counter_ns()
-        out = solve(*args)
-        ik_call_us.append((time.perf_counter_ns() - start) / 1e3)
-        return out
-
-    task.ik.solve = timed_ik
+    task.ik.solve = _timed(task.ik.solve, ik_call_us)
     joint_control_us: list[float] = []
     for arm in sim.arms:
-        arm.apply_joint_control = _timed_joint_control(arm, joint_control_us)
+        arm.apply_joint_control = _timed(arm.apply_joint_control, joint_control_us)
     ik_us: list[float] = []
     task.walk_in()
     steps = round((task.motion.duration + 1.0) / sim.control_dt)
@@ -116,14 +100,14 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
     }
 
 
-def _timed_joint_control(arm: Arm, times: list[float]):
-    """``arm.apply_joint_control`` timed (µs appended to ``times``)."""
-    apply = arm.apply_joint_control
+def _timed(call: Callable[..., Any], times: list[float]) -> Callable[..., Any]:
+    """``call`` timed: the µs of each call appended to ``times``."""
 
-    def timed(dt: float) -> None:
+    def timed(*args: Any) -> Any:
         start = time.perf_counter_ns()
-        apply(dt)
+        out = call(*args)
         times.append((time.perf_counter_ns() - start) / 1e3)
+        return out
 
     return timed
 

@@ -88,7 +88,7 @@ from app.sim.learned_models import load_catching_ds, load_catching_workspace
 from app.sim.scene_builder import DEFAULT_TWO_ARM_OFFSET, PEDESTAL_HEIGHT, ArmPlacement, two_arms
 from app.sim.simulation import Simulation
 from controllers.joint_workspace import place_workspaces
-from controllers.so3 import norm3
+from controllers.so3 import cross3, norm3
 
 GRASP_DISTANCE = 0.02
 """m: a hand closes within this distance of its reaching point (§4.6.1: success within 2 cm)."""
@@ -442,31 +442,20 @@ class DualTask(Task):
         order = self._assignment()
         turns = []
         site_xmat = self.sim.data.site_xmat
-        # In floats (ours, issue 25): numpy's products, sums and quotients one by one in the
-        # same order (the same bits; the norm by numpy's dot, as `norm3`), a dozen numpy
-        # calls less a step.
+        # The goal mixed in floats (ours, issue 25): numpy's products, sums and quotients one
+        # by one in the same order (the same bits; the norm by numpy's dot, as `norm3`).
         for index, arm in enumerate(self.sim.arms):
-            n0, n1, n2 = site_xmat[arm.tool_site, 2::3].tolist()  # the palm normal: R's z
-            g0, g1, g2 = self.own_palm_normals[index].tolist()
+            normal = site_xmat[arm.tool_site, 2::3]  # the palm normal: the rotation's z column
+            goal = self.own_palm_normals[index]
             if self.palm_normals is not None:
                 tau, towards = taus[index], self.palm_normals[order[index]]
+                g0, g1, g2 = goal.tolist()
                 t0, t1, t2 = towards.tolist()
                 keep = 1 - tau
-                mixed = [keep * g0 + tau * t0, keep * g1 + tau * t1, keep * g2 + tau * t2]
-                norm = norm3(np.array(mixed))
-                if norm > 1e-6:
-                    g0, g1, g2 = (m / norm for m in mixed)
-                else:
-                    g0, g1, g2 = t0, t1, t2
-            turns.append(
-                np.array(
-                    [
-                        ORIENTATION_GAIN * (n1 * g2 - n2 * g1),
-                        ORIENTATION_GAIN * (n2 * g0 - n0 * g2),
-                        ORIENTATION_GAIN * (n0 * g1 - n1 * g0),
-                    ]
-                )
-            )  # ORIENTATION_GAIN × (n × g), as `cross3`
+                mixed = np.array([keep * g0 + tau * t0, keep * g1 + tau * t1, keep * g2 + tau * t2])
+                norm = norm3(mixed)
+                goal = mixed / norm if norm > 1e-6 else towards
+            turns.append(ORIENTATION_GAIN * cross3(normal, goal))
         return turns
 
     def _record(self, t: float, goals: np.ndarray, hands: np.ndarray | None = None) -> np.ndarray:
