@@ -14,6 +14,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from app.catch.assessment import THESIS_OVERALL, THESIS_TABLE_3_5
+from app.registry import SCENES
 from app.report.markdown import Result, columns, entry, key_values, number, percent, table
 
 Renderer = Callable[..., str]
@@ -345,12 +346,12 @@ DUAL_CELLS = tuple(name for name in DUAL_STUDIES if "_rod_" not in name)
 
 LOAD_MATRIX = tuple(
     f"load_{clients}_{scene}_{kernel}"
-    for clients, scenes in ((32, ("reach", "catch", "contact", "dual-reach", "dual")),
-                            (64, ("catch", "dual")))
+    for clients, scenes in ((32, tuple(SCENES)), (64, ("catch", "dual")))
     for kernel in ("numpy", "compiled")
     for scene in scenes
 )  # fmt: skip
-"""`bench load` on every scene (the lecture-hall page's matrix)."""
+"""`bench load` on every scene at 32 clients, and on catch and dual at 64 (issue 25's
+matrix, the lecture-hall page's)."""
 
 PAGES: tuple[Page, ...] = (
     Page(

@@ -244,13 +244,14 @@ def _snap(page: Any, demo: DemoServer, path: Path, shown_in_panel: Any) -> None:
 def _picture(page: Any, demo: DemoServer, name: str, out: Path) -> Path:
     moment = MOMENTS[name]
     _reach(page, demo, name, moment)
-    path = out / f"{name.replace('-', '_')}.png"
+    path = out / f"{_slug(name)}.png"
     _snap(page, demo, path, page.locator(".uplot-container canvas"))
     print(f"screenshots: {path} ({moment.what}, t = {demo.task.sim.time:.2f} s)")
     return path
 
 
 def _slug(label: str) -> str:
+    """A file name's part: "dual-reach" → "dual_reach", "Soft vs hard" → "soft_vs_hard"."""
     return re.sub(r"[^a-z0-9]+", "_", label.lower()).strip("_")
 
 
@@ -271,7 +272,7 @@ def _comparison_picture(page: Any, demo: DemoServer, name: str, out: Path) -> Pa
         COMPARISON_WALL_TIMEOUT,
         f"{name}: {comparison.label} run and played",
     )
-    path = out / f"{name.replace('-', '_')}_{_slug(comparison.label)}.png"
+    path = out / f"{_slug(name)}_{_slug(comparison.label)}.png"
     _snap(page, demo, path, page.get_by_role("button", name="Play again", exact=True))
     print(f"screenshots: {path} ({comparison.label}: {view.shown.caption})")
     return path
