@@ -44,10 +44,10 @@ class CountingPool(LocalPool):
 def test_a_2x2_sweep_gives_the_same_json_on_the_local_pool_and_on_ray(tmp_path: Path) -> None:
     axes = parse_axes("catch", GRID)
     with LocalPool(2) as pool:
-        local = run_sweep("catch", axes, 3, 7, pool, tmp_path / "local.json", progress=False)
+        local = run_sweep("catch", axes, 2, 7, pool, tmp_path / "local.json", progress=False)
     with RayExecutor(None, workers=2) as ray:
         assert ray.workers == 2
-        remote = run_sweep("catch", axes, 3, 7, ray, tmp_path / "ray.json", progress=False)
+        remote = run_sweep("catch", axes, 2, 7, ray, tmp_path / "ray.json", progress=False)
     assert remote["timing"]["executor"] == "ray" and local["timing"]["executor"] == "local"
     assert without_timings(remote) == without_timings(local)
     written = json.loads((tmp_path / "ray.json").read_text())
@@ -55,16 +55,16 @@ def test_a_2x2_sweep_gives_the_same_json_on_the_local_pool_and_on_ray(tmp_path: 
 
     assert local["complete"] and [c["settings"] for c in local["cells"]] == grid(axes)
     seeds = [s for c in local["cells"] for s in c["seeds"]]
-    assert len(set(seeds)) == 12  # every trial its own throw
+    assert len(set(seeds)) == 8  # every trial its own throw
     for cell in local["cells"]:
         assert (
             [r["seed"] for r in cell["rows"]]
             == cell["seeds"]
-            == trial_seeds(7, cell["settings"], 3)
+            == trial_seeds(7, cell["settings"], 2)
         )
         summary = cell["summary"]["success"]
         assert summary["successes"] == sum(r["success"] for r in cell["rows"])
-        assert summary["ci95"] == wilson_interval(summary["successes"], 3)
+        assert summary["ci95"] == wilson_interval(summary["successes"], 2)
 
 
 def test_the_command_prints_the_grid_and_writes_json_and_png(

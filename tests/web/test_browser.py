@@ -5,9 +5,9 @@ lines in their series' colours in every scene, without a console error; a clean 
 
 One server and one page for the module. Each test switches to the scene it needs if the page
 shows another, and the tests come in the order that needs the fewest scene loads (reach,
-catch, contact, dual-reach, dual, then the cycle). The 3-D canvas is drawn at half its CSS
-resolution (viser's ``fixedDpr``): none of these checks reads the 3-D picture's detail, and
-software WebGL's cost falls by four.
+catch, contact, dual-reach, dual, then one more round through all). The 3-D canvas is drawn
+at half its CSS resolution (viser's ``fixedDpr``): none of these checks reads the 3-D
+picture's detail, and software WebGL's cost falls by four.
 """
 
 from __future__ import annotations
@@ -182,11 +182,11 @@ def test_a_setting_another_decides_is_disabled_and_refused_by_name(
         client.close()
 
 
-def test_cycling_through_every_scene_twice_gives_no_console_error(
-    demo_page: BrowserPage,
-) -> None:
+def test_coming_back_to_every_scene_gives_no_console_error(demo_page: BrowserPage) -> None:
+    """The module's tests above have shown every scene once; a second round through all of
+    them shows each scene again after every other."""
     errors = len(demo_page.console_errors)
-    for name in [*SCENES, *SCENES]:
+    for name in SCENES:
         _on(demo_page, name)
         assert _played(demo_page)
     assert demo_page.errors_since(errors) == []
