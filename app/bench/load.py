@@ -5,7 +5,9 @@ simulation in a worker process as `serve` runs it (``in_process=True``: on a thr
 process, as before issue 25); N real websocket clients speaking viser's protocol
 (`app.bench.viser_protocol`) run in a second process, so that decoding their frames does not
 compete with the server for this interpreter's lock (a browser decodes on the student's
-laptop, not on the server). A few clients drive as a presenter does: they move the scene's
+laptop, not on the server); they decode each distinct frame once between them
+(`SharedDecoder`: the server sends every client the same bytes), and each client's arrival
+times are taken before decoding. A few clients drive as a presenter does: they move the scene's
 sliders within their ranges, press the scene's buttons (Throw) and drag an arm link with
 the mouse spring; the rest watch.
 
@@ -178,7 +180,7 @@ def _client_process(
     port: int, params: LoadParams, plan: DriverPlan, results: multiprocessing.Queue
 ) -> None:
     """Connect the clients, report, drive and watch for warm-up + seconds, report again."""
-    from app.bench.viser_protocol import ViserClient, is_pose_update
+    from app.bench.viser_protocol import SharedDecoder, ViserClient, is_pose_update
 
     measuring = threading.Event()
     arrivals: list[list[float]] = [[] for _ in range(params.clients)]
@@ -190,8 +192,10 @@ def _client_process(
 
         return on_window
 
+    decode = SharedDecoder()
     clients = [
-        ViserClient(port, keep_messages=False, on_window=listener(i)) for i in range(params.clients)
+        ViserClient(port, keep_messages=False, on_window=listener(i), decode=decode)
+        for i in range(params.clients)
     ]
     results.put(("connected", None))
     stop = threading.Event()

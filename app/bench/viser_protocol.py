@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 
 import msgspec
@@ -34,6 +35,35 @@ def decode_window(frame: bytes) -> list[dict]:
     return list(msgspec.msgpack.decode(inner)["messages"])
 
 
+class SharedDecoder:
+    """Decodes each distinct frame once for all the clients of one process.
+
+    The server encodes a window once and sends the same bytes to every client
+    (`app.web.fanout`), so N clients in one process would decode the same frame N times. A
+    browser decodes on its student's laptop; `bench load`'s clients share the server's
+    machine, and their decoding is the benchmark's own cost, not the lecture hall's: decoded
+    once, it takes less of the cores the server needs. The decoded messages are shared:
+    read them, do not change them."""
+
+    FRAMES = 8
+    """Distinct frames kept (ours: a few windows in flight to slow clients; more is memory)."""
+
+    def __init__(self) -> None:
+        self._frames: OrderedDict[bytes, list[dict]] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def __call__(self, frame: bytes) -> list[dict]:
+        with self._lock:
+            messages = self._frames.get(frame)
+        if messages is None:
+            messages = decode_window(frame)
+            with self._lock:
+                self._frames[frame] = messages
+                while len(self._frames) > self.FRAMES:
+                    self._frames.popitem(last=False)
+        return messages
+
+
 def is_pose_update(messages: Sequence[dict]) -> bool:
     """Whether a frame moves the scene's bodies (mjviser sets the batched meshes' poses)."""
     return any(
@@ -44,11 +74,16 @@ def is_pose_update(messages: Sequence[dict]) -> bool:
 
 class ViserClient:
     """One connection. ``keep_messages`` keeps every decoded message in `messages` (tests
-    read them); ``on_window`` sees each frame as it arrives (a long benchmark keeps only
-    what it measures)."""
+    read them); ``on_window`` sees each frame with the time it arrived, taken before it is
+    decoded (a long benchmark keeps only what it measures); ``decode`` turns a frame into its
+    messages (`decode_window`, or a `SharedDecoder` for many clients in one process)."""
 
     def __init__(
-        self, port: int, keep_messages: bool = True, on_window: WindowListener | None = None
+        self,
+        port: int,
+        keep_messages: bool = True,
+        on_window: WindowListener | None = None,
+        decode: Callable[[bytes], list[dict]] = decode_window,
     ) -> None:
         self.ws = websockets.sync.client.connect(
             f"ws://127.0.0.1:{port}",
@@ -59,6 +94,7 @@ class ViserClient:
         self.messages: list[dict] = []
         self.keep_messages = keep_messages
         self.on_window = on_window
+        self.decode = decode
         self.closed_by_server = threading.Event()
         self.read_error: BaseException | None = None
         self._closing = False
@@ -82,13 +118,14 @@ class ViserClient:
     def _read(self) -> None:
         try:
             for frame in self.ws:
+                arrived = time.monotonic()
                 self.received += 1
                 if isinstance(frame, bytes):
-                    messages = decode_window(frame)
+                    messages = self.decode(frame)
                     if self.keep_messages:
                         self.messages.extend(messages)
                     if self.on_window is not None:
-                        self.on_window(time.monotonic(), messages)
+                        self.on_window(arrived, messages)
         except websockets.exceptions.ConnectionClosed:
             pass
         except Exception as error:  # a frame we cannot decode: the measurement must say so

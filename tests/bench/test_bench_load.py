@@ -5,8 +5,11 @@ from __future__ import annotations
 import json
 import math
 
+import msgspec
 import pytest
+import zstandard
 
+from app.bench import viser_protocol
 from app.bench.load import SAMPLE_PERIOD, _slope_per_minute
 from app.cli import main
 
@@ -44,3 +47,31 @@ def test_the_rss_trend_is_the_least_squares_slope_per_minute() -> None:
     timeline[-1][1] += 21.0
     assert _slope_per_minute(timeline) == pytest.approx(12.0 + 21.0 * 4.5 / 82.5 * 2.0)
     assert _slope_per_minute(timeline[:2]) is None
+
+
+def _frame(messages: list[dict]) -> bytes:
+    """A server->client frame in viser's wire format (two sizes, zstd of msgpack)."""
+    inner = msgspec.msgpack.encode({"messages": messages})
+    packed = zstandard.ZstdCompressor().compress(inner)
+    return len(inner).to_bytes(8, "little") + len(packed).to_bytes(8, "little") + packed
+
+
+def test_the_clients_decode_each_distinct_frame_once_between_them(monkeypatch) -> None:
+    decoded: list[bytes] = []
+    real = viser_protocol.decode_window
+
+    def counting(frame: bytes) -> list[dict]:
+        decoded.append(frame)
+        return real(frame)
+
+    monkeypatch.setattr(viser_protocol, "decode_window", counting)
+    decode = viser_protocol.SharedDecoder()
+    frames = [_frame([{"type": "Window", "index": i}]) for i in range(decode.FRAMES + 1)]
+    # Every client receives its own bytes object of the same frame.
+    assert decode(bytes(frames[0])) == decode(bytes(frames[0])) == [{"type": "Window", "index": 0}]
+    assert len(decoded) == 1
+    for frame in frames[1:]:
+        decode(frame)
+    assert len(decoded) == len(frames)
+    decode(frames[0])  # the oldest was let go: decoded again
+    assert len(decoded) == len(frames) + 1
