@@ -5,7 +5,10 @@ softness step, orientation, fingers and the QP IK) is timed inside real headless
 from each throw to its outcome, overall and per phase (waiting for a prediction, catching,
 stopping, holding), against the physics of one control period timed after each throw on a
 copy of its state (`app.bench.step_cost`; issue 18's target ≤ 4× in every phase); physics is
-not inside the step times. Every softness problem met on the way is
+not inside the step times. A further pass of the same throws times the parts of each
+catching step (`CATCHING_PARTS`: where the step's µs go, beside the budget), apart from the
+passes whose whole steps are reported (its timers would be inside those). Every softness
+problem met on the way is
 recorded and solved again by our exact step and by scipy's COBYLA (the thesis' solver,
 there with a 1 ms budget) in the same process, so their ratio is fair. Figures are
 medians.
@@ -68,6 +71,81 @@ def _record_problems(n_throws: int, seed: int) -> tuple[PhaseTimes, list[tuple],
     return step_times, problems, np.concatenate(physics), by_phase
 
 
+CATCHING_PARTS = {
+    "perception": ("controller", "_perceive"),
+    "ik_map": ("module", "ik_map"),
+    "acceleration_box": ("arm", "acceleration_box"),
+    "joint_space_limits": ("module", "joint_space_limits"),
+    "softness": ("module", "maximise_softness"),
+    "orientation": ("controller", "_omega"),
+    "ik_solve": ("ik", "solve"),
+}
+"""The parts of a catching step timed apart, each by where it is looked up: a method of the
+controller, of its arm or of its IK, or a function of `app.catch.controller` (perception:
+new marker frames, the prediction's re-fit and the intercept; ik_map: the task-space map
+of Eq. 3.3.6; acceleration_box: q̈ bounds from the torque limits; joint_space_limits:
+Alg. 1's rows in γ̈; softness: the γ̈ step itself; orientation: ω; ik_solve: the QP IK)."""
+
+
+def _catching_parts(n_throws: int, seed: int) -> dict[str, float]:
+    """Medians over the catching steps of ``n_throws`` throws of each `CATCHING_PARTS`'s µs
+    (0 in a step that did not call it) and of the rest of the step
+    (``catching_us_median_<part>``, ``catching_us_median_rest``)."""
+    from app.catch.trial import SETTLE_STEPS, catch_task
+
+    rows: list[dict[str, float]] = []
+    for i in range(n_throws):
+        rig = catch_task(seed + i, object_name=list(OBJECTS)[i % len(OBJECTS)])
+        for _ in range(SETTLE_STEPS):
+            rig.sim.step()
+        controller = rig.catcher
+        owners = {"controller": controller, "arm": controller.arm, "ik": controller.ik}
+        current: dict[str, float] = {}
+        originals = {}
+        for part, (where, name) in CATCHING_PARTS.items():
+            owner = catching if where == "module" else owners[where]
+            originals[part] = (owner, name, getattr(owner, name))
+            setattr(owner, name, _accumulating(getattr(owner, name), part, current))
+        step = controller.step
+
+        def timed_step(*args, step=step, current=current, controller=controller):
+            current.clear()
+            catching_step = controller.phase is catching.Phase.CATCHING
+            start = time.perf_counter_ns()
+            out = step(*args)
+            total = (time.perf_counter_ns() - start) / 1e3
+            if catching_step:
+                parts = {part: current.get(part, 0.0) for part in CATCHING_PARTS}
+                rows.append({**parts, "rest": total - sum(parts.values())})
+            return out
+
+        controller.step = timed_step
+        try:
+            rig.run_throw(rig.random_throw())
+        finally:
+            for owner, name, original in originals.values():
+                if owner is catching:
+                    setattr(owner, name, original)
+    if not rows:
+        raise RuntimeError("no catching step in the throws: nothing to break down")
+    return {
+        f"catching_us_median_{part}": float(np.median([row[part] for row in rows]))
+        for part in [*CATCHING_PARTS, "rest"]
+    }
+
+
+def _accumulating(call: Any, part: str, current: dict[str, float]) -> Any:
+    """``call``, adding the µs of each call to ``current[part]``."""
+
+    def timed(*args, **kwargs):
+        start = time.perf_counter_ns()
+        out = call(*args, **kwargs)
+        current[part] = current.get(part, 0.0) + (time.perf_counter_ns() - start) / 1e3
+        return out
+
+    return timed
+
+
 def _cobyla(args: tuple, kwargs: dict) -> float:
     """The same step by COBYLA: maximise γ̈ under the affine rows and Alg-1-8."""
     ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params = args[:8]
@@ -116,6 +194,7 @@ def run_catch_benchmark(
     by_phase = [throw for *_, throws in runs for throw in throws]
     return {
         **phase_figures(passes, physics, phase_physics_us=by_phase),
+        **_catching_parts(n_throws, seed),
         "softness_step_us_median": float(np.median(exact)),
         "cobyla_softness_step_us_median": float(np.median(cobyla)),
         "speedup_vs_cobyla": float(np.median(cobyla) / np.median(exact)),

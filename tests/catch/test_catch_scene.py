@@ -10,6 +10,7 @@ import signal
 import numpy as np
 import pytest
 
+from app.bench.catch import CATCHING_PARTS
 from app.catch.assessment import run_trial
 from app.catch.impact import FAILURE_CAUSES
 from app.catch.objects import OBJECTS
@@ -132,6 +133,10 @@ def test_bench_catch_reports_the_step_costs(tmp_path) -> None:
     assert figures["speedup_vs_cobyla"] == pytest.approx(speedup)
     assert figures["softness_problems"] >= 1 and figures["kernel"] == "numpy"
     assert figures["command"].startswith("compliant-ds bench catch --throws 1 --json")
+    # Where a catching step's µs go: every part was timed, the γ̈ step and the IK in each.
+    parts = {key for key in figures if key.startswith("catching_us_median_")}
+    assert parts == {f"catching_us_median_{p}" for p in [*CATCHING_PARTS, "rest"]}
+    assert figures["catching_us_median_softness"] > 0 and figures["catching_us_median_ik_solve"] > 0
 
 
 def test_replays_in_a_worker_process_give_the_rows_of_a_replay_here() -> None:
