@@ -103,6 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
             "sweep",
             "load",
             "dual",
+            "dual-coordination",
             "record",
         ],
     )

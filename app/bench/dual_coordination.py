@@ -2,15 +2,15 @@
 
 Runs box walk-ins (kinematic arms, as `app.dual.assessment`) and times every
 `DualCoordinator.step`: medians before the first intercept, while tracking, and over the
-steps that re-chose the intercept point. `python -m app.bench.dual_coordination`.
+steps that re-chose the intercept point.
+
+Run: ``compliant-ds bench dual-coordination --json benchmarks/results/dual_coordination_step.json``.
 """
 
 from __future__ import annotations
 
-import json
 import statistics
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,7 +23,11 @@ from controllers.joint_workspace import place_workspaces
 from controllers.virtual_object import ArmMotion
 
 
-def bench(walks: int = 3, speed: float = 1.25, seed: int = 0) -> dict[str, Any]:
+def run_dual_coordination_benchmark(
+    walks: int = 3, speed: float = 1.25, seed: int = 0
+) -> dict[str, Any]:
+    """``walks`` box walk-ins at ``speed`` m/s (seeded by ``seed``): the coordination step's
+    medians overall and by what it did (waiting, tracking, re-choosing the intercept)."""
     model, workspace = _models()
     rng = np.random.default_rng(seed)
     waiting, tracking, reselecting = [], [], []
@@ -57,7 +61,9 @@ def bench(walks: int = 3, speed: float = 1.25, seed: int = 0) -> dict[str, Any]:
         return 1e6 * statistics.median(values) if values else None
 
     return {
-        "command": f"python -m app.bench.dual_coordination --walks {walks} --speed {speed}",
+        "walks": walks,
+        "speed_m_s": speed,
+        "seed": seed,
         "steps": len(every),
         "median_us": us(every),
         "mean_us": 1e6 * statistics.fmean(every),
@@ -67,17 +73,3 @@ def bench(walks: int = 3, speed: float = 1.25, seed: int = 0) -> dict[str, Any]:
         "reselecting_share": len(reselecting) / len(every),
         "fraction_of_control_period": statistics.fmean(every) / DT,
     }
-
-
-if __name__ == "__main__":  # pragma: no cover - a benchmark, run by hand
-    import argparse
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--walks", type=int, default=3)
-    parser.add_argument("--speed", type=float, default=1.25)
-    parser.add_argument("--json", type=Path)
-    args = parser.parse_args()
-    figures = bench(args.walks, args.speed)
-    print(json.dumps(figures, indent=1))
-    if args.json is not None:
-        args.json.write_text(json.dumps(figures, indent=1))
