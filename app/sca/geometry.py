@@ -49,6 +49,7 @@ grid of centre distances.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -290,6 +291,10 @@ class ArmArmGeometry:
         self._inner_sum = self._a.inner[:, None] + self._b.inner[None, :] + unreachable
         self._bounded_cell = (self._a.bounded[:, None] | self._b.bounded[None, :]).ravel()
         self._n_b = len(self._b.ids)
+        # Each grid cell's two geom ids (`closest`'s loop reads them as plain ints).
+        self._cell_geoms = np.stack(
+            np.meshgrid(self._a.ids, self._b.ids, indexing="ij"), axis=-1
+        ).reshape(-1, 2)
         self._fromto = np.zeros(6)
         self._dofs = [arm.dof_adr for arm in arms]
         self._jacp = np.zeros((3, model.nv))
@@ -392,16 +397,21 @@ class ArmArmGeometry:
         # Only pairs whose enclosing spheres are closer than the best inner-sphere gap can hold
         # the minimum.
         cells = np.flatnonzero(lower <= np.min(length - self._inner_sum))
-        best, best_cell, witnesses = np.inf, -1, np.zeros(6)
-        for cell in cells[np.argsort(lower[cells])]:
-            if lower[cell] >= best:
+        cells = cells[np.argsort(lower[cells])]
+        # Plain floats and ints in the loop: it runs a few dozen times a step.
+        model, fromto, geom_distance = self.model, self._fromto, mujoco.mj_geomDistance
+        best, best_cell, witnesses = math.inf, -1, np.zeros(6)
+        for cell, bound, (geom_a, geom_b) in zip(
+            cells.tolist(), lower[cells].tolist(), self._cell_geoms[cells].tolist(), strict=True
+        ):
+            if bound >= best:
                 break
             # distmax need only reach past the best so far; MuJoCo wants it positive.
-            distance = self._exact(data, cell, max(best, 0.0) + 0.01)
+            distance = geom_distance(model, data, geom_a, geom_b, max(best, 0.0) + 0.01, fromto)
             if distance < best:
                 best, best_cell = distance, cell
-                witnesses[:] = self._fromto
-        ia, ib = divmod(int(best_cell), self._n_b)
+                witnesses[:] = fromto
+        ia, ib = divmod(best_cell, self._n_b)
         result = PairDistances(
             np.array([best]),
             witnesses[None, :3].copy(),

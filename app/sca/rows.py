@@ -123,6 +123,9 @@ class CollisionRows(NamedTuple):
     gamma: float
     """Γ = 1 + d / d_safe of the d the row uses: d̂ (A), the soft minimum (B), the exact
     minimum (C); nan for ``off``."""
+    closest: PairDistances | None = None
+    """The pair realising the exact minimum (`ArmArmGeometry.closest`) where the source
+    measured it (B), else None."""
 
 
 class CollisionRowBuilder:
@@ -171,24 +174,28 @@ class CollisionRowBuilder:
             clearance, gradient = self.learned_clearance(data)
             return self._barrier_row(clearance, gradient)
         if self.source == "exact":
-            minimum, soft, gradient = self.soft_minimum(data)
-            return self._barrier_row(soft, gradient)._replace(clearance=minimum)
+            closest, soft, gradient = self.soft_minimum(data)
+            return self._barrier_row(soft, gradient)._replace(
+                clearance=float(closest.distance[0]), closest=closest
+            )
         return self._pair_rows(data)
 
-    def soft_minimum(self, data: mujoco.MjData) -> tuple[float, float, np.ndarray]:
-        """The exact minimum distance, source B's soft minimum d_β and ∇_q d_β (14,)."""
-        minimum = self.geometry.minimum(data)
+    def soft_minimum(self, data: mujoco.MjData) -> tuple[PairDistances, float, np.ndarray]:
+        """The pair realising the exact minimum distance, source B's soft minimum d_β and
+        ∇_q d_β (14,)."""
+        closest = self.geometry.closest(data)
+        minimum = float(closest.distance[0])
         within = minimum + SOFT_MINIMUM_CUTOFF
         pairs = self.geometry.distances(data, exact_within=within)
         near = np.flatnonzero(pairs.exact & (pairs.distance < within))
         subset = PairDistances(*(field[near] for field in pairs))
         if not near.size:  # (the minimum's pair is always near; this only guards rounding)
-            subset = self.geometry.closest(data)
+            subset = closest
         weights = np.exp(-SOFT_MINIMUM_SHARPNESS * (subset.distance - minimum))
         total = float(weights.sum())
         soft = minimum - math.log(total) / SOFT_MINIMUM_SHARPNESS
         gradient = (weights / total) @ self.geometry.distance_jacobian(data, subset)
-        return minimum, soft, gradient
+        return closest, soft, gradient
 
     def learned_clearance(self, data: mujoco.MjData) -> tuple[float, np.ndarray]:
         """d̂ and ∇_q d̂ (14,) from the feature points (Eq. 4.5.2d's ∇Γ up to 1/d_safe)."""

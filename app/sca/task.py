@@ -129,7 +129,10 @@ class DualReachTask(Task):
         for index in range(2):
             self.command_joint_velocities(index, step.qdot[7 * index : 7 * index + 7])
         self.telemetry = tel = step.telemetry
-        self.closest = self.ik.geometry.closest(sim.data)
+        # The IK measured the closest pair for its telemetry (same state): not a second time.
+        self.closest = (
+            step.closest if step.closest is not None else self.ik.geometry.closest(sim.data)
+        )
         self.closest_since_move = min(self.closest_since_move, float(self.closest.distance[0]))
         self.history.append(
             (sim.time, tel.gamma_learned, tel.gamma_exact, float(self.closest.distance[0]),

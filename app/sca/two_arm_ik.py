@@ -30,7 +30,7 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
-from app.sca.geometry import ArmArmGeometry
+from app.sca.geometry import ArmArmGeometry, PairDistances
 from app.sca.rows import (
     BarrierParams,
     CollisionRowBuilder,
@@ -93,6 +93,10 @@ class DualArmStep(NamedTuple):
     qdot: np.ndarray
     """(14,) joint velocities, arm 0 first, within both arms' velocity bounds."""
     telemetry: DualArmTelemetry
+    closest: PairDistances | None = None
+    """The pair realising the exact minimum distance at this state when the step measured it
+    (telemetry on, or source ``exact``), else None: callers that show it need not measure
+    it again (`ArmArmGeometry.closest`)."""
 
 
 class DualArmIK:
@@ -185,14 +189,14 @@ class DualArmIK:
         gamma_learned = gamma_exact = clearance_exact = math.nan
         if self.params.source == "learned":
             gamma_learned = rows.gamma
-        if self.params.source == "exact":
-            clearance_exact = rows.clearance  # the pairs' minimum is exact only when close
+        closest = rows.closest  # source B's (the pairs' minimum is exact only when close)
         if self.params.telemetry:
             if math.isnan(gamma_learned) and self.boundary is not None:
                 gamma_learned = self.params.barrier.gamma(self._learned(data))
-            if math.isnan(clearance_exact):
-                clearance_exact = self.geometry.minimum(data)
-        if not math.isnan(clearance_exact):
+            if closest is None:
+                closest = self.geometry.closest(data)
+        if closest is not None:
+            clearance_exact = float(closest.distance[0])
             gamma_exact = self.params.barrier.gamma(clearance_exact)
         error = math.sqrt(
             sum(
@@ -213,7 +217,7 @@ class DualArmIK:
             error,
             converged,
         )
-        return DualArmStep(qdot, telemetry)
+        return DualArmStep(qdot, telemetry, closest)
 
     def _learned(self, data: mujoco.MjData) -> float:
         if self._learned_rows is None:

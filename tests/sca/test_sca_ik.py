@@ -79,8 +79,11 @@ def test_exact_row_is_the_gradient_of_the_soft_minimum_distance(close_arms, rng)
         rows = builder.build(sim.data)
         if not 0.0 < rows.clearance < 0.3:
             continue
-        minimum, soft, _ = builder.soft_minimum(sim.data)
+        closest, soft, _ = builder.soft_minimum(sim.data)
+        minimum = float(closest.distance[0])
         assert rows.clearance == minimum == pytest.approx(geometry.minimum(sim.data))
+        for field, expected in zip(rows.closest, closest, strict=True):  # the row's own pair
+            np.testing.assert_array_equal(field, expected)
         pairs = geometry.distances(sim.data, exact_within=minimum + SOFT_MINIMUM_CUTOFF)
         kept = int(np.sum(pairs.exact & (pairs.distance < minimum + SOFT_MINIMUM_CUTOFF)))
         assert minimum - math.log(kept) / SOFT_MINIMUM_SHARPNESS - 1e-12 <= soft <= minimum
