@@ -255,6 +255,18 @@ class VelocityIK:
             self._qp.settings.eps_abs = eps_abs
             self._qp.settings.eps_rel = 0.0
             self._qp.settings.verbose = False
+            # proxsuite's problem in buffers built once (it copies what it is given): each
+            # solve writes the joints' part; the slacks' part is fixed (`_solve_proxsuite`).
+            self._qp_H = np.zeros((n, n))
+            self._qp_H[self.n_q :, self.n_q :] = self.weights.slack * np.eye(self.n_in)
+            self._qp_g = np.zeros(n)
+            self._qp_l_box = np.zeros(n)
+            self._qp_u_box = np.full(n, _INACTIVE)
+            self._qp_C = np.hstack([np.zeros((self.n_in, self.n_q)), -np.eye(self.n_in)])
+            self._qp_c_lower = np.full(self.n_in, -_INACTIVE)
+        # `_rows`' padding: rows not passed stay 0 <= +inf (inactive).
+        self._padded_C = np.zeros((self.n_in, self.n_q))
+        self._padded_u = np.full(self.n_in, _INACTIVE)
         ends = np.cumsum([lim.n for lim in self.arm_limits])
         self._blocks = [
             slice(int(e - lim.n), int(e)) for e, lim in zip(ends, self.arm_limits, strict=True)
@@ -411,27 +423,27 @@ class VelocityIK:
         m = C_q.shape[0]
         if m == self.n_in:
             return C_q, u_q
-        padded_C = np.zeros((self.n_in, self.n_q))
+        padded_C, padded_u = self._padded_C, self._padded_u  # (the next call overwrites)
         padded_C[:m] = C_q
-        padded_u = np.full(self.n_in, _INACTIVE)
+        padded_C[m:] = 0.0
         padded_u[:m] = u_q
+        padded_u[m:] = _INACTIVE
         return padded_C, padded_u
 
     def _solve_proxsuite(
         self, objective: QPObjective, C_q: np.ndarray | None, u_q: np.ndarray | None
     ) -> IKSolution:
-        lower, upper = objective.lower, objective.upper
-        H = np.zeros((self.n_q + self.n_in, self.n_q + self.n_in))
-        H[: self.n_q, : self.n_q] = objective.H
-        g = np.concatenate([objective.g, np.zeros(self.n_in)])
-        l_box = np.concatenate([lower, np.zeros(self.n_in)])
-        u_box = np.concatenate([upper, np.full(self.n_in, _INACTIVE)])
+        lower, upper, n = objective.lower, objective.upper, self.n_q
+        H, g, l_box, u_box = self._qp_H, self._qp_g, self._qp_l_box, self._qp_u_box
+        H[:n, :n] = objective.H
+        g[:n] = objective.g
+        l_box[:n] = lower
+        u_box[:n] = upper
         C = c_lower = c_upper = None
         if C_q is not None:
-            H[self.n_q :, self.n_q :] = self.weights.slack * np.eye(self.n_in)
-            C = np.hstack([C_q, -np.eye(self.n_in)])
-            c_lower = np.full(self.n_in, -_INACTIVE)
-            c_upper = u_q
+            C = self._qp_C
+            C[:, :n] = C_q
+            c_lower, c_upper = self._qp_c_lower, u_q
         if self._initialised:
             self._qp.update(H=H, g=g, C=C, l=c_lower, u=c_upper, l_box=l_box, u_box=u_box)
             self._qp.solve()
