@@ -45,15 +45,16 @@ def solve_box_qp(
     x = np.minimum(np.maximum(np.zeros(n) if start is None else start, lower), upper)
     at_lower = x <= lower
     at_upper = (x >= upper) & ~at_lower
+    pinned = lower == upper  # a variable with lower == upper has nowhere to go
     for _ in range(max_iter):
         bound = at_lower | at_upper
-        free = ~bound
-        n_free = int(free.sum())
+        n_free = n - np.count_nonzero(bound)
         if n_free == n:
             target = _solve_spd(H, -g)
         else:
             target = x.copy()
             if n_free:
+                free = ~bound
                 rows = H[free]
                 rhs = -(g[free] + rows[:, bound] @ x[bound])
                 target[free] = _solve_spd(rows[:, free], rhs)
@@ -78,8 +79,8 @@ def solve_box_qp(
             return x
         gradient = H @ x + g
         # Multipliers: at a lower bound the gradient must be >= 0, at an upper one <= 0.
-        wrong = np.where(at_lower, -gradient, 0.0) + np.where(at_upper, gradient, 0.0)
-        wrong[lower == upper] = 0.0  # a variable with lower == upper has nowhere to go
+        wrong = np.where(at_lower, -gradient, np.where(at_upper, gradient, 0.0))
+        wrong[pinned] = 0.0
         worst = int(np.argmax(wrong))
         if wrong[worst] <= tol * max(1.0, float(np.abs(gradient).max())):
             return x

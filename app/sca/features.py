@@ -77,6 +77,11 @@ class SCAFeatures:
         # base rows stay zero): MuJoCo writes into it, one product maps it to the points.
         self._anchor_jac = np.zeros((2, 5, 3, model.nv))
         self._arm_dofs = np.concatenate([np.arange(model.nv)[arm.dof_adr] for arm in arms])
+        self._anchor_rows = [
+            ((k, row), body)
+            for k, bodies in enumerate(self._anchors)
+            for row, body in enumerate(bodies, start=1)
+        ]
 
     def _anchor_positions(self) -> np.ndarray:
         """[base, shoulder, elbow, wrist, end-effector] of both arms (2, 5, 3), in a buffer
@@ -105,10 +110,10 @@ class SCAFeatures:
         model, data = self.model, self.data
         origin, rotation = self._frame()
         jac = self._anchor_jac
-        for k, arm in enumerate(self.arms):
-            for row, body in enumerate(self._anchors[k], start=1):
-                mujoco.mj_jac(model, data, jac[k, row], None, data.xpos[body], body)
-            mujoco.mj_jacSite(model, data, jac[k, 4], None, arm.tool_site)
+        for (k, row), body in self._anchor_rows:  # an anchor is its body's origin
+            mujoco.mj_jacBody(model, data, jac[k, row], None, body)
+        for k, site in enumerate(self._sites.tolist()):
+            mujoco.mj_jacSite(model, data, jac[k, 4], None, site)
         values = (_POINTS_FROM_ANCHORS @ self._anchor_positions() - origin) @ rotation
         # Rᵀ J for each point: the Jacobian of its coordinates in arm 0's base frame.
         points = (_POINTS_FROM_ANCHORS @ jac.reshape(2, 5, -1)).reshape(-1, 3, model.nv)
