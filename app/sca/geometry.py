@@ -36,7 +36,10 @@ grid of centre distances.
   much as one numpy operation on this machine (1–2.5 µs), so a dozen calls beat the
   vectorised closed form (~40 numpy operations whatever the pair count) by about 3×, and
   they are exact for every geom type. MuJoCo is still the oracle of the tests, which check
-  the broadphase never loses the minimum.
+  the broadphase never loses the minimum. Measured again (issue 25, load ~4): at random
+  configurations 23 candidates and 14.5 calls (medians); with the hands crossing after a
+  swap ~40 calls, where the closed form as a tighter bound first (10 calls left) still cost
+  10 % more than the calls it saved.
 - `distances` (every pair, for per-pair rows): capsules and spheres (a sphere is a capsule
   of zero length) in closed form, vectorised: the closest points of two segments (Ericson,
   *Real-Time Collision Detection*, §5.1.9), minus the radii; signed, negative is
