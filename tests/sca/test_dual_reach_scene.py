@@ -31,6 +31,28 @@ def test_swapped_targets_make_the_arms_pass_without_touching(source) -> None:
     assert np.all(arm.q >= arm.q_min - 1e-6) and np.all(arm.q <= arm.q_max + 1e-6)
 
 
+@pytest.mark.parametrize("source", ["learned", "exact", "pairs"])
+def test_the_shown_closest_pair_is_the_current_states(source) -> None:
+    """The closest pair the scene shows and plots comes from the IK's own step (measured
+    once a step): it is the exact closest pair of the state the controller saw, every step."""
+    scene = SCENES["dual-reach"]
+    task = scene.create(seed=0)
+    scene.table.set(task, "source", source)
+    task.swap_targets()
+    geometry, control, measured = task.ik.geometry, task.sim.controller, []
+
+    def control_then_measure(sim) -> None:
+        control(sim)
+        measured.append(geometry.closest(sim.data))  # before the physics moves the arms
+
+    task.sim.controller = control_then_measure
+    for _ in range(40):
+        task.sim.step()
+        for shown, expected in zip(task.closest, measured[-1], strict=True):
+            np.testing.assert_array_equal(shown, expected)
+        assert task.telemetry.clearance_exact == float(task.closest.distance[0])
+
+
 def test_without_avoidance_the_swapped_arms_collide() -> None:
     scene = SCENES["dual-reach"]
     task = scene.create(seed=0)
