@@ -5,7 +5,9 @@ Headless box walk-ins of `app.dual.task.DualTask` exactly as the scene runs them
 workspace, τ, γ, the virtual object, both DS —, the centralized 14-joint QP with the
 learned self-collision row and both hands' orientation) followed by the physics substeps.
 The process is pinned to one CPU for the run (``os.sched_setaffinity``), as the target
-(≥ 2× real time on one core of this machine) asks.
+(≥ 2× real time on one core of this machine) asks. A first walk-in is run untimed: with the
+compiled kernel it holds numba's compilation of every kernel the step calls (seconds, once a
+process), which a timed walk would count as the scene's step.
 
 Figures: the real-time factor (simulated over wall seconds of ``Simulation.step``; the
 control period over the median step's wall time; and simulated over the CPU seconds the
@@ -119,6 +121,7 @@ def run_dual_benchmark(walks: int = 3, speed: float = 1.25, seed: int = 0) -> di
     os.sched_setaffinity(0, {min(affinity)})
     load = os.getloadavg()[0]
     try:
+        _walk(seed, speed, telemetry=True)  # warm-up: JIT compilation, caches (untimed)
         runs = {
             telemetry: [_walk(seed + i, speed, telemetry) for i in range(walks)]
             for telemetry in (False, True)
