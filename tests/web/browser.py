@@ -40,6 +40,12 @@ VIEWPORT = {"width": 1280, "height": 800}
 FIRST_FRAME_TIMEOUT = 90.0
 """s to wait for the first drawn frame (ours: software WebGL on a loaded 2-core machine)."""
 
+LINE_PIXELS = 20
+"""Pixels of a series' colour that make a drawn line (ours: a 2 px line across a ~300 px
+plot has hundreds; axes, ticks and labels are grey)."""
+CANVAS_TIMEOUT = 5.0
+"""s to find a plot's canvas before reading it (ours: one on the page is found at once; one
+removed meanwhile is not waited for, the caller polls again)."""
 CLICK_TIMEOUT = 90.0
 """s a click may wait for its element to be ready (ours: a loaded 2-core machine)."""
 
@@ -222,13 +228,35 @@ class BrowserPage:
         locator = self.page.locator(".uplot-container canvas")
         return [locator.nth(i) for i in range(locator.count())]
 
+    def every_series_drawn(self, drawn: dict[str, int]) -> bool:
+        """Whether every series of the panel's plots draws its line (`LINE_PIXELS` of its
+        colour on its plot's canvas); what each draws is put in ``drawn``, keyed
+        "<plot>/<series>". False while the page does not (yet) show one canvas per plot (a
+        scene's plots still being built, or a canvas replaced while it was read)."""
+        from playwright.sync_api import Error as PlaywrightError
+
+        plots = [plot for plot, _ in self.demo.panel.plots.values()]
+        canvases = self.plot_canvases()
+        if len(canvases) != len(plots):
+            return False
+        try:
+            for plot, canvas in zip(plots, canvases, strict=True):
+                for series in plot.series:
+                    pixels = self.line_pixels(canvas, series.css_color)
+                    drawn[f"{plot.key}/{series.label}"] = pixels
+        except PlaywrightError:  # the panel rebuilt between counting and reading: not yet
+            return False
+        return all(n >= LINE_PIXELS for n in drawn.values())
+
     def line_pixels(self, canvas: Any, color: str, tolerance: int = 40) -> int:
         """How many pixels ``canvas`` (a uPlot canvas, 2-D) draws in ``color`` (#rrggbb),
         within ``tolerance`` per channel: read from the canvas itself, so a panel scrolled
-        away or a notification over it does not matter."""
+        away or a notification over it does not matter. 0 while the canvas has no size
+        yet (a plot just added, before uPlot's first layout)."""
         return int(
             canvas.evaluate(
                 """(canvas, [r, g, b, tol]) => {
+                    if (canvas.width === 0 || canvas.height === 0) return 0;
                     const d = canvas.getContext("2d")
                         .getImageData(0, 0, canvas.width, canvas.height).data;
                     let n = 0;
@@ -239,6 +267,7 @@ class BrowserPage:
                     return n;
                 }""",
                 [*hex_rgb(color), tolerance],
+                timeout=CANVAS_TIMEOUT * 1000,
             )
         )
 

@@ -28,9 +28,6 @@ pytestmark = requires_chromium
 
 DPR = 0.5
 """3-D canvas pixels per CSS px (ours: see the module's docstring)."""
-LINE_PIXELS = 20
-"""Pixels of a series' colour that make a drawn line (ours: a 2 px line across a ~300 px
-plot has hundreds; axes, ticks and labels are grey)."""
 PLAY_SECONDS = 3.0
 """Simulated seconds of play before the plots are read (issue 26)."""
 PLAY_TIMEOUT = 120.0
@@ -59,16 +56,6 @@ def _played(page: BrowserPage, frames: int = FRAMES_PLAYED) -> bool:
     return page.wait_for(lambda: page.demo.pump.frames_rendered >= shown + frames, 60)
 
 
-def _line_pixels(page: BrowserPage) -> dict[str, dict[str, int]]:
-    canvases = page.plot_canvases()
-    plots = list(page.demo.panel.plots.values())
-    assert len(canvases) == len(plots), "one canvas per plot"
-    return {
-        plot.key: {s.label: page.line_pixels(canvas, s.css_color) for s in plot.series}
-        for (plot, _), canvas in zip(plots, canvases, strict=True)
-    }
-
-
 def _every_plot_draws_its_lines(page: BrowserPage, name: str) -> None:
     """In scene ``name``, after 3 s of play: every series draws its line, and the console
     stayed clean."""
@@ -77,14 +64,9 @@ def _every_plot_draws_its_lines(page: BrowserPage, name: str) -> None:
     errors = len(page.console_errors)
     start = page.demo.task.sim.time
     assert page.wait_for(lambda: page.demo.task.sim.time >= start + PLAY_SECONDS, PLAY_TIMEOUT)
-    drawn: dict[str, dict[str, int]] = {}
-
-    def every_series_drawn() -> bool:
-        drawn.update(_line_pixels(page))
-        return all(n >= LINE_PIXELS for series in drawn.values() for n in series.values())
-
+    drawn: dict[str, int] = {}
     if page.demo.panel.plots:
-        assert page.wait_for(every_series_drawn, PLOT_TIMEOUT, poll=0.5), drawn
+        assert page.wait_for(lambda: page.every_series_drawn(drawn), PLOT_TIMEOUT, poll=0.5), drawn
     assert page.errors_since(errors) == []
 
 

@@ -21,8 +21,6 @@ pytestmark = requires_chromium
 
 DPR = 0.5
 """3-D canvas pixels per CSS px (ours: as tests/web/test_browser.py, no check reads detail)."""
-LINE_PIXELS = 20
-"""Pixels of a series' colour that make a drawn line (as tests/web/test_browser.py)."""
 VERDICT_TIMEOUT = 180.0
 """s of wall time for a throw to be judged (ours: ~2 s simulated on a loaded machine)."""
 TALLY = re.compile(r"Caught (\d+) · missed (\d+)")
@@ -40,17 +38,6 @@ def _throws_judged(page: BrowserPage) -> int:
     return 0 if match is None else int(match[1]) + int(match[2])
 
 
-def _every_series_drawn(page: BrowserPage) -> dict[str, int]:
-    plots = [plot for plot, _ in page.demo.panel.plots.values()]
-    canvases = page.plot_canvases()
-    assert len(canvases) == len(plots), "one canvas per plot"
-    return {
-        f"{plot.key}/{series.label}": page.line_pixels(canvas, series.css_color)
-        for plot, canvas in zip(plots, canvases, strict=True)
-        for series in plot.series
-    }
-
-
 def test_a_throw_through_the_worker_ends_with_a_verdict_and_drawn_plots(
     worker_page: BrowserPage,
 ) -> None:
@@ -63,12 +50,7 @@ def test_a_throw_through_the_worker_ends_with_a_verdict_and_drawn_plots(
     body = page.page.inner_text("body")
     assert re.search(r": (caught|missed: [a-z_ ]+)", body), body
     drawn: dict[str, int] = {}
-
-    def drawn_lines() -> bool:
-        drawn.update(_every_series_drawn(page))
-        return all(n >= LINE_PIXELS for n in drawn.values())
-
-    assert page.wait_for(drawn_lines, 60, poll=0.5), drawn
+    assert page.wait_for(lambda: page.every_series_drawn(drawn), 60, poll=0.5), drawn
     assert page.console_errors == []
 
 
@@ -80,10 +62,5 @@ def test_a_scene_switch_through_the_worker_shows_the_new_scene(worker_page: Brow
     title = scene_named("dual").title
     assert page.wait_for(lambda: page.page.get_by_text(title, exact=True).count() > 0, 120)
     drawn: dict[str, int] = {}
-
-    def drawn_lines() -> bool:
-        drawn.update(_every_series_drawn(page))
-        return all(n >= LINE_PIXELS for n in drawn.values())
-
-    assert page.wait_for(drawn_lines, 120, poll=0.5), drawn
+    assert page.wait_for(lambda: page.every_series_drawn(drawn), 120, poll=0.5), drawn
     assert page.errors_since(errors) == []
