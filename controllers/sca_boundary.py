@@ -14,11 +14,7 @@ configurations comes out positive (see `app.sca.learning`). Mapping the clearanc
 and to the QP row (4.5.2d) is the IK's business.
 
 Network: x̂ = (F − mean) / scale; h₁ = tanh(W₁x̂ + b₁); …; y = clip · (W_L h + b_L);
-clearance = y − margin. The gradient is back-propagated analytically. With the compiled
-kernel (``kernel="compiled"``; by default `controllers.box_ik_kernel.selected_kernel`, the
-IK's choice) `SCABoundary.value_and_gradient` is one numba call (`_value_and_gradient`):
-the same products and back-propagation, which agree with the numpy path to rounding (the
-tests: 1e-12); numpy stays the default and the reference.
+clearance = y − margin. The gradient is back-propagated analytically.
 
 Measured for the shipped ``assets/sca_boundary.npz`` (its provenance holds the rest, the
 figures in `app.sca.learning`): test error below 15 cm 2.48 cm mean (p95 6.0 cm), margin
@@ -46,14 +42,11 @@ weight on the far samples (2.63 → 2.46 cm). The 36 features stay, so every rea
 
 from __future__ import annotations
 
-import functools
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-
-from controllers import box_ik_kernel
 
 
 class SCABoundary:
@@ -68,7 +61,6 @@ class SCABoundary:
         clip: float,
         margin: float,
         provenance: dict | None = None,
-        kernel: str | None = None,
     ) -> None:
         if len(weights) != len(biases) or len(weights) < 1:
             raise ValueError("weights and biases must be non-empty lists of the same length")
@@ -101,18 +93,6 @@ class SCABoundary:
         self._b_in = self.biases[0] - self.feature_mean @ self._w_in
         self._w_out = self.clip * self.weights[-1][:, 0]
         self._b_out = self.clip * float(self.biases[-1][0]) - self.margin
-        self.kernel = kernel or box_ik_kernel.selected_kernel()
-        if self.kernel not in box_ik_kernel.KERNELS:
-            raise ValueError(f"kernel must be one of {box_ik_kernel.KERNELS}, got {kernel!r}")
-        self._compiled = compiled_value_and_gradient() if self.kernel == "compiled" else None
-        # The compiled kernel's tanh layers (folded input layer first): weights as (out, in)
-        # for the forward products, as (in, out) for the backward ones, and biases.
-        hidden = [self._w_in, *self.weights[1:-1]]
-        self._layers = (
-            tuple(np.ascontiguousarray(w.T) for w in hidden),
-            tuple(np.ascontiguousarray(w) for w in hidden),
-            (self._b_in, *self.biases[1:-1]),
-        )
 
     @property
     def n_features(self) -> int:
@@ -137,12 +117,6 @@ class SCABoundary:
         x = self._check(features)
         if x.ndim != 1:
             raise ValueError("value_and_gradient takes one feature vector")
-        if self._compiled is not None:
-            gradient = np.empty(x.size)
-            value = self._compiled(
-                np.ascontiguousarray(x), *self._layers, self._w_out, self._b_out, gradient
-            )
-            return float(value), gradient
         activations = [np.tanh(self._w_in.T @ x + self._b_in)]
         for w, b in zip(self.weights[1:-1], self.biases[1:-1], strict=True):
             activations.append(np.tanh(w.T @ activations[-1] + b))
@@ -188,32 +162,3 @@ class SCABoundary:
                 float(data["margin"]),
                 json.loads(str(data["provenance"])),
             )
-
-
-@functools.cache
-def compiled_value_and_gradient() -> Callable:
-    """`_value_and_gradient` compiled (numba is imported only here; the machine code is
-    cached in ``__pycache__`` after the first compilation)."""
-    try:
-        import numba
-    except ImportError:
-        raise ValueError(box_ik_kernel.NEEDS_NUMBA) from None
-    return numba.njit(cache=True)(_value_and_gradient)
-
-
-def _value_and_gradient(x, forward, backward, biases, w_out, b_out, gradient):
-    """`SCABoundary.value_and_gradient` in one compiled call: the tanh layers (``forward``
-    (out, in) weights, ``backward`` the same as (in, out), ``biases``), then the output
-    unit; the gradient wrt ``x`` into ``gradient``, the value returned."""
-    activations = []
-    h = x
-    for k in range(len(forward)):
-        h = np.tanh(np.dot(forward[k], h) + biases[k])
-        activations.append(h)
-    value = np.dot(w_out, h) + b_out
-    grad = w_out * (1.0 - h * h)  # back-propagation: d tanh(z)/dz = 1 − tanh²
-    for k in range(len(forward) - 1, 0, -1):
-        below = activations[k - 1]
-        grad = np.dot(backward[k], grad) * (1.0 - below * below)
-    gradient[:] = np.dot(backward[0], grad)
-    return value

@@ -28,15 +28,13 @@ from controllers.sca_boundary import SCABoundary
 from tests.finite_differences import numeric_jacobian
 
 
-def random_boundary(
-    seed: int, hidden=(12, 9), margin: float = 0.02, kernel: str = "numpy"
-) -> SCABoundary:
+def random_boundary(seed: int, hidden=(12, 9), margin: float = 0.02) -> SCABoundary:
     rng = np.random.default_rng(seed)
     sizes = [N_FEATURES, *hidden, 1]
     weights = [rng.normal(0, 1 / np.sqrt(n), (n, m)) for n, m in itertools.pairwise(sizes)]
     biases = [rng.normal(0, 0.3, m) for m in sizes[1:]]
     mean, scale = rng.normal(0, 0.3, N_FEATURES), rng.uniform(0.2, 1.0, N_FEATURES)
-    return SCABoundary(weights, biases, mean, scale, clip=0.3, margin=margin, kernel=kernel)
+    return SCABoundary(weights, biases, mean, scale, clip=0.3, margin=margin)
 
 
 @pytest.fixture(scope="module")
@@ -56,25 +54,6 @@ def test_gradient_matches_finite_differences(seed, features) -> None:
     np.testing.assert_allclose(
         gradient, numeric_jacobian(boundary.value, features), rtol=1e-5, atol=1e-8
     )
-
-
-@pytest.mark.parametrize("hidden", [(12,), (12, 9), (8, 7, 6)])
-def test_compiled_value_and_gradient_agree_with_numpy(hidden, rng) -> None:
-    """The compiled kernel twins the numpy path (the reference) to rounding, for one to three
-    tanh layers; it is chosen like the IK's kernel and a wrong name is refused."""
-    reference = random_boundary(7, hidden)
-    compiled = random_boundary(7, hidden, kernel="compiled")
-    assert (reference.kernel, compiled.kernel) == ("numpy", "compiled")
-    for features in rng.normal(0, 1.0, (50, N_FEATURES)):
-        value, gradient = reference.value_and_gradient(features)
-        compiled_value, compiled_gradient = compiled.value_and_gradient(features)
-        assert isinstance(compiled_value, float)
-        assert compiled_value == pytest.approx(value, abs=1e-12)
-        np.testing.assert_allclose(compiled_gradient, gradient, rtol=0, atol=1e-12)
-    with pytest.raises(ValueError, match="expected 36 features"):
-        compiled.value_and_gradient(np.zeros(35))
-    with pytest.raises(ValueError, match="kernel must be one of"):
-        random_boundary(7, hidden, kernel="fast")
 
 
 def test_batch_values_equal_single_values_and_the_margin_shifts_them() -> None:
