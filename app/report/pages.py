@@ -495,8 +495,10 @@ PAGES: tuple[Page, ...] = (
                 "What `serve` runs: the simulation in a worker process; each scene served to "
                 "32 clients (3 driving) for 60 s with the numpy IK and with the compiled "
                 "kernel, then 64 clients on catch and dual; on 2 cores, the clients' process "
-                "on the same machine (each file's commit below: the two-arm rows were rerun "
-                "after the two-arm frames got lighter).",
+                "on the same machine, each file's commit below. In the files of commit "
+                "143cf64 and later the clients decode each distinct frame once between them "
+                "(`app.bench.viser_protocol.SharedDecoder`); in the earlier files each client "
+                "decoded its own copy, which took more of the cores the server shares.",
             ),
             Section(
                 "The simulation in a worker process or in the server's (issue 25)",
