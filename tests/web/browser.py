@@ -43,9 +43,9 @@ FIRST_FRAME_TIMEOUT = 90.0
 LINE_PIXELS = 20
 """Pixels of a series' colour that make a drawn line (ours: a 2 px line across a ~300 px
 plot has hundreds; axes, ticks and labels are grey)."""
-CANVAS_TIMEOUT = 5.0
-"""s to find a plot's canvas before reading it (ours: one on the page is found at once; one
-removed meanwhile is not waited for, the caller polls again)."""
+SERIES_TOLERANCE = 40
+"""Per-channel difference within which a pixel has a series' colour (ours: uPlot's
+antialiased 2 px lines stay within it; the grey axes do not)."""
 CLICK_TIMEOUT = 90.0
 """s a click may wait for its element to be ready (ours: a loaded 2-core machine)."""
 
@@ -59,6 +59,27 @@ TABLES_THAT_DO_NOT_FIT = """() => [...document.querySelectorAll("table")].map((t
     };
 }).filter((t) => t.overflow > 1 || t.clipped.length > 0)"""
 """`BrowserPage.tables_that_do_not_fit` (1 px of rounding allowed)."""
+
+SERIES_PIXELS = """([colours, tol]) => [...document.querySelectorAll(".uplot-container canvas")]
+    .map((canvas, i) => {
+        const wanted = colours[i] ?? [];
+        if (canvas.width === 0 || canvas.height === 0) return wanted.map(() => 0);
+        const d = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
+        return wanted.map(([r, g, b]) => {
+            let n = 0;
+            for (let k = 0; k < d.length; k += 4) {
+                if (d[k + 3] > 0 && Math.abs(d[k] - r) <= tol
+                    && Math.abs(d[k + 1] - g) <= tol && Math.abs(d[k + 2] - b) <= tol) n++;
+            }
+            return n;
+        });
+    })"""
+"""`BrowserPage.every_series_drawn`: for each uPlot canvas on the page, in panel order, how
+many pixels it draws in each of its series' colours. One evaluation for all plots: a page
+busy with software WebGL answers each call seconds late (2-3.5 s measured on the two-arm
+scene), so one call per series did not finish in time; reading the canvases themselves, a
+panel scrolled away or a notification over it does not matter; a canvas without a size yet
+(a plot just added, before uPlot's first layout) draws 0."""
 
 PANEL = '[data-testid="floating-panel"]'
 """viser's control panel (the test id its client gives it, ControlPanelDock.tsx)."""
@@ -223,53 +244,22 @@ class BrowserPage:
 
         return scene_named(name)
 
-    def plot_canvases(self) -> list[Any]:
-        """The page's uPlot canvases, in panel order."""
-        locator = self.page.locator(".uplot-container canvas")
-        return [locator.nth(i) for i in range(locator.count())]
-
-    def every_series_drawn(self, drawn: dict[str, int]) -> bool:
+    def every_series_drawn(self, drawn: dict[str, int | str]) -> bool:
         """Whether every series of the panel's plots draws its line (`LINE_PIXELS` of its
         colour on its plot's canvas); what each draws is put in ``drawn``, keyed
         "<plot>/<series>". False while the page does not (yet) show one canvas per plot (a
-        scene's plots still being built, or a canvas replaced while it was read)."""
-        from playwright.sync_api import Error as PlaywrightError
-
+        scene's plots still being built, or a canvas replaced when its axis changed)."""
         plots = [plot for plot, _ in self.demo.panel.plots.values()]
-        canvases = self.plot_canvases()
-        if len(canvases) != len(plots):
+        colours = [[[*hex_rgb(series.css_color)] for series in plot.series] for plot in plots]
+        counts = self.page.evaluate(SERIES_PIXELS, [colours, SERIES_TOLERANCE])
+        if len(counts) != len(plots):
+            drawn["canvases"] = f"{len(counts)} on the page for {len(plots)} plots"
             return False
-        try:
-            for plot, canvas in zip(plots, canvases, strict=True):
-                for series in plot.series:
-                    pixels = self.line_pixels(canvas, series.css_color)
-                    drawn[f"{plot.key}/{series.label}"] = pixels
-        except PlaywrightError:  # the panel rebuilt between counting and reading: not yet
-            return False
+        drawn.pop("canvases", None)
+        for plot, plot_counts in zip(plots, counts, strict=True):
+            for series, pixels in zip(plot.series, plot_counts, strict=True):
+                drawn[f"{plot.key}/{series.label}"] = pixels
         return all(n >= LINE_PIXELS for n in drawn.values())
-
-    def line_pixels(self, canvas: Any, color: str, tolerance: int = 40) -> int:
-        """How many pixels ``canvas`` (a uPlot canvas, 2-D) draws in ``color`` (#rrggbb),
-        within ``tolerance`` per channel: read from the canvas itself, so a panel scrolled
-        away or a notification over it does not matter. 0 while the canvas has no size
-        yet (a plot just added, before uPlot's first layout)."""
-        return int(
-            canvas.evaluate(
-                """(canvas, [r, g, b, tol]) => {
-                    if (canvas.width === 0 || canvas.height === 0) return 0;
-                    const d = canvas.getContext("2d")
-                        .getImageData(0, 0, canvas.width, canvas.height).data;
-                    let n = 0;
-                    for (let i = 0; i < d.length; i += 4) {
-                        if (d[i + 3] > 0 && Math.abs(d[i] - r) <= tol
-                            && Math.abs(d[i + 1] - g) <= tol && Math.abs(d[i + 2] - b) <= tol) n++;
-                    }
-                    return n;
-                }""",
-                [*hex_rgb(color), tolerance],
-                timeout=CANVAS_TIMEOUT * 1000,
-            )
-        )
 
     def open_view_area(self) -> tuple[float, float, float, float]:
         """(left, top, right, bottom), CSS px: the part of the 3-D canvas the control panel

@@ -64,7 +64,7 @@ def _every_plot_draws_its_lines(page: BrowserPage, name: str) -> None:
     errors = len(page.console_errors)
     start = page.demo.task.sim.time
     assert page.wait_for(lambda: page.demo.task.sim.time >= start + PLAY_SECONDS, PLAY_TIMEOUT)
-    drawn: dict[str, int] = {}
+    drawn: dict[str, int | str] = {}
     if page.demo.panel.plots:
         assert page.wait_for(lambda: page.every_series_drawn(drawn), PLOT_TIMEOUT, poll=0.5), drawn
     assert page.errors_since(errors) == []

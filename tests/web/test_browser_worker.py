@@ -49,7 +49,7 @@ def test_a_throw_through_the_worker_ends_with_a_verdict_and_drawn_plots(
     assert page.wait_for(lambda: _throws_judged(page) == judged + 1, VERDICT_TIMEOUT, poll=0.5)
     body = page.page.inner_text("body")
     assert re.search(r": (caught|missed: [a-z_ ]+)", body), body
-    drawn: dict[str, int] = {}
+    drawn: dict[str, int | str] = {}
     assert page.wait_for(lambda: page.every_series_drawn(drawn), 60, poll=0.5), drawn
     assert page.console_errors == []
 
@@ -61,6 +61,6 @@ def test_a_scene_switch_through_the_worker_shows_the_new_scene(worker_page: Brow
     page.page.get_by_role("option", name="dual", exact=True).click(timeout=CLICK_TIMEOUT * 1000)
     title = scene_named("dual").title
     assert page.wait_for(lambda: page.page.get_by_text(title, exact=True).count() > 0, 120)
-    drawn: dict[str, int] = {}
+    drawn: dict[str, int | str] = {}
     assert page.wait_for(lambda: page.every_series_drawn(drawn), 120, poll=0.5), drawn
     assert page.errors_since(errors) == []
