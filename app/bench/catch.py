@@ -18,7 +18,7 @@ Run: ``compliant-ds bench catch --throws 3 --repeats 3 --json benchmarks/results
 
 from __future__ import annotations
 
-import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -31,6 +31,8 @@ from app.bench.step_cost import (
     phase_snapshots,
     physics_by_phase,
     physics_step_us,
+    replaced,
+    timed,
     timed_steps,
 )
 from app.catch.objects import OBJECTS
@@ -53,8 +55,7 @@ def _record_problems(n_throws: int, seed: int) -> tuple[PhaseTimes, list[tuple],
     step_times: PhaseTimes = []
     physics: list[np.ndarray] = []
     by_phase: list[dict[str, np.ndarray]] = []
-    catching.maximise_softness = recording  # a measurement harness: restored below
-    try:
+    with replaced((catching, "maximise_softness", recording)):
         for i in range(n_throws):
             rig = catch_task(seed + i, object_name=list(OBJECTS)[i % len(OBJECTS)])
             for _ in range(SETTLE_STEPS):
@@ -66,8 +67,6 @@ def _record_problems(n_throws: int, seed: int) -> tuple[PhaseTimes, list[tuple],
             step_times += times
             physics.append(physics_step_us(rig.sim))
             by_phase.append(physics_by_phase(rig.sim, snapshots))
-    finally:
-        catching.maximise_softness = original
     return step_times, problems, np.concatenate(physics), by_phase
 
 
@@ -101,31 +100,24 @@ def _catching_parts(n_throws: int, seed: int) -> dict[str, float]:
         controller = rig.catcher
         owners = {"controller": controller, "arm": controller.arm, "ik": controller.ik}
         current: dict[str, float] = {}
-        originals = {}
+        timers = []
         for part, (where, name) in CATCHING_PARTS.items():
             owner = catching if where == "module" else owners[where]
-            originals[part] = (owner, name, getattr(owner, name))
-            setattr(owner, name, _accumulating(getattr(owner, name), part, current))
-        step = controller.step
+            timers.append((owner, name, timed(getattr(owner, name), _adding(current, part))))
 
-        def timed_step(*args, step=step, current=current, controller=controller):
+        def timed_step(*args, step=controller.step, current=current, controller=controller):
             current.clear()
             catching_step = controller.phase is catching.Phase.CATCHING
-            start = time.perf_counter_ns()
-            out = step(*args)
-            total = (time.perf_counter_ns() - start) / 1e3
-            if catching_step:
-                parts = {part: current.get(part, 0.0) for part in CATCHING_PARTS}
-                rows.append({**parts, "rest": total - sum(parts.values())})
-            return out
 
-        controller.step = timed_step
-        try:
+            def record(total: float) -> None:
+                if catching_step:
+                    parts = {part: current.get(part, 0.0) for part in CATCHING_PARTS}
+                    rows.append({**parts, "rest": total - sum(parts.values())})
+
+            return timed(step, record)(*args)
+
+        with replaced(*timers, (controller, "step", timed_step)):
             rig.run_throw(rig.random_throw())
-        finally:
-            for owner, name, original in originals.values():
-                if owner is catching:
-                    setattr(owner, name, original)
     if not rows:
         raise RuntimeError("no catching step in the throws: nothing to break down")
     return {
@@ -134,16 +126,13 @@ def _catching_parts(n_throws: int, seed: int) -> dict[str, float]:
     }
 
 
-def _accumulating(call: Any, part: str, current: dict[str, float]) -> Any:
-    """``call``, adding the µs of each call to ``current[part]``."""
+def _adding(current: dict[str, float], part: str) -> Callable[[float], None]:
+    """A recorder adding each µs it is given to ``current[part]``."""
 
-    def timed(*args, **kwargs):
-        start = time.perf_counter_ns()
-        out = call(*args, **kwargs)
-        current[part] = current.get(part, 0.0) + (time.perf_counter_ns() - start) / 1e3
-        return out
+    def add(us: float) -> None:
+        current[part] = current.get(part, 0.0) + us
 
-    return timed
+    return add
 
 
 def _cobyla(args: tuple, kwargs: dict) -> float:
@@ -163,10 +152,11 @@ def _cobyla(args: tuple, kwargs: dict) -> float:
             return 1.0 if feasible(xi + dt * (xi_dot + dt * (a + b * s[0]))) else -1.0
 
         constraints.append({"type": "ineq", "fun": inside})
-    start = time.perf_counter_ns()
-    minimize(lambda s: -s[0], np.zeros(1), method="COBYLA", constraints=constraints,
-             options={"maxiter": 200, "rhobeg": 10.0})  # fmt: skip
-    return (time.perf_counter_ns() - start) / 1e3
+    took: list[float] = []
+    timed(minimize, took.append)(lambda s: -s[0], np.zeros(1), method="COBYLA",
+                                 constraints=constraints,
+                                 options={"maxiter": 200, "rhobeg": 10.0})  # fmt: skip
+    return took[0]
 
 
 def run_catch_benchmark(
@@ -183,11 +173,9 @@ def run_catch_benchmark(
         steps, _, physics, by_phase = _record_problems(n_throws, seed)
         runs.append((steps, [], physics, by_phase))
     problems = runs[0][1][:max_problems]
-    exact = []
+    exact: list[float] = []
     for args, kwargs in problems:
-        start = time.perf_counter_ns()
-        maximise_softness(*args, **kwargs)
-        exact.append((time.perf_counter_ns() - start) / 1e3)
+        timed(maximise_softness, exact.append)(*args, **kwargs)
     cobyla = [_cobyla(args, kwargs) for args, kwargs in problems]
     passes = [steps for steps, *_ in runs]
     physics = np.concatenate([physics for _, _, physics, _ in runs])

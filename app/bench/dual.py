@@ -38,12 +38,11 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from app.bench.step_cost import physics_step_us, ratio_figures, timed_control
+from app.bench.step_cost import physics_step_us, ratio_figures, timed, timed_control
 from app.dual.task import DualTask
 from controllers.box_ik_kernel import selected_kernel
 
@@ -62,12 +61,12 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
     sim = task.sim
     controller_us = timed_control(sim)
     coordinator_us: list[float] = []
-    task.coordinator.step = _timed(task.coordinator.step, coordinator_us)
+    task.coordinator.step = timed(task.coordinator.step, coordinator_us.append)
     ik_call_us: list[float] = []
-    task.ik.solve = _timed(task.ik.solve, ik_call_us)
+    task.ik.solve = timed(task.ik.solve, ik_call_us.append)
     joint_control_us: list[float] = []
     for arm in sim.arms:
-        arm.apply_joint_control = _timed(arm.apply_joint_control, joint_control_us)
+        arm.apply_joint_control = timed(arm.apply_joint_control, joint_control_us.append)
     ik_us: list[float] = []
     task.walk_in()
     steps = round((task.motion.duration + 1.0) / sim.control_dt)
@@ -100,18 +99,6 @@ def _walk(seed: int, speed: float, telemetry: bool) -> dict[str, Any]:
         "physics_us": physics_step_us(sim, repeats=1000),
         "grasped": task.grasped,
     }
-
-
-def _timed(call: Callable[..., Any], times: list[float]) -> Callable[..., Any]:
-    """``call`` timed: the µs of each call appended to ``times``."""
-
-    def timed(*args: Any) -> Any:
-        start = time.perf_counter_ns()
-        out = call(*args)
-        times.append((time.perf_counter_ns() - start) / 1e3)
-        return out
-
-    return timed
 
 
 def run_dual_benchmark(walks: int = 3, speed: float = 1.25, seed: int = 0) -> dict[str, Any]:

@@ -3,20 +3,52 @@
 `physics_step_us` times the ``mj_step`` calls of one control period (the simulation's
 substeps) on a copy of a task's state, so the controller's cost can be read as a ratio
 (`controller_over_physics`) that does not depend on how fast the machine is today.
-`timed_control` wraps a task's controller to collect its step times; `timed_steps` wraps a
-controller object's ``step`` and labels each time with the controller's phase, and
-`phase_figures` reports several passes of such times overall and per phase.
+`timed` wraps any call to pass on its µs and `replaced` swaps attributes for a measurement
+and restores them; `timed_control` wraps a task's controller to collect its step times;
+`timed_steps` wraps a controller object's ``step`` and labels each time with the
+controller's phase, and `phase_figures` reports several passes of such times overall and per
+phase.
 """
 
 from __future__ import annotations
 
+import contextlib
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, TypeVar
 
 import mujoco
 import numpy as np
 
 from app.sim.simulation import Simulation
+
+Result = TypeVar("Result")
+
+
+def timed(call: Callable[..., Result], record: Callable[[float], object]) -> Callable[..., Result]:
+    """``call``, passing the µs each call takes to ``record``."""
+
+    def timed_call(*args: Any, **kwargs: Any) -> Result:
+        start = time.perf_counter_ns()
+        out = call(*args, **kwargs)
+        record((time.perf_counter_ns() - start) / 1e3)
+        return out
+
+    return timed_call
+
+
+@contextlib.contextmanager
+def replaced(*replacements: tuple[object, str, Any]) -> Iterator[None]:
+    """Each (owner, attribute, value) set for the block, the originals restored after: a
+    measurement harness's timers and recorders, never left behind."""
+    originals = [(owner, name, getattr(owner, name)) for owner, name, _ in replacements]
+    for owner, name, value in replacements:
+        setattr(owner, name, value)
+    try:
+        yield
+    finally:
+        for owner, name, original in reversed(originals):
+            setattr(owner, name, original)
 
 
 def physics_step_us(
@@ -41,13 +73,7 @@ def timed_control(sim: Simulation) -> list[float]:
     controller: Callable[[Simulation], None] | None = sim.controller
     assert controller is not None, "the simulation has no controller to time"
     times: list[float] = []
-
-    def timed(s: Simulation) -> None:
-        start = time.perf_counter_ns()
-        controller(s)
-        times.append((time.perf_counter_ns() - start) / 1e3)
-
-    sim.controller = timed
+    sim.controller = timed(controller, times.append)
     return times
 
 
@@ -72,14 +98,11 @@ def timed_steps(controller: object, phase: Callable[[], str]) -> PhaseTimes:
     step = controller.step  # type: ignore[attr-defined]
     times: PhaseTimes = []
 
-    def timed(*args, **kwargs):
+    def labelled(*args, **kwargs):
         current = phase()
-        start = time.perf_counter_ns()
-        out = step(*args, **kwargs)
-        times.append((current, (time.perf_counter_ns() - start) / 1e3))
-        return out
+        return timed(step, lambda us: times.append((current, us)))(*args, **kwargs)
 
-    controller.step = timed  # type: ignore[attr-defined]
+    controller.step = labelled  # type: ignore[attr-defined]
     return times
 
 

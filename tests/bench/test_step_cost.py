@@ -14,6 +14,8 @@ from app.bench.step_cost import (
     physics_by_phase,
     physics_step_us,
     ratio_figures,
+    replaced,
+    timed,
     timed_control,
     timed_steps,
 )
@@ -96,3 +98,17 @@ def test_phase_snapshots_copy_the_state_inside_each_phase() -> None:
     assert figures["physics_step_us_median_first"] == 4.0
     assert figures["controller_over_physics_first"] == 0.25  # its own physics
     assert figures["controller_over_physics_second"] == 0.5  # the overall physics
+
+
+def test_a_timed_call_returns_its_result_and_replaced_attributes_come_back() -> None:
+    class Owner:
+        def double(self, x: int) -> int:
+            return 2 * x
+
+    owner, took = Owner(), []
+    assert timed(owner.double, took.append)(3) == 6
+    assert len(took) == 1 and took[0] >= 0
+    with pytest.raises(RuntimeError), replaced((owner, "double", timed(owner.double, took.append))):
+        assert owner.double(4) == 8 and len(took) == 2
+        raise RuntimeError("a measurement that fails")
+    assert owner.double(5) == 10 and len(took) == 2  # the original again: not timed
