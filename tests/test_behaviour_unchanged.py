@@ -7,10 +7,15 @@ scripts a SHA-256 of every control step's joint state and command, and the same 
 scene's actions as `app.bench.dual` times them (a walk-in, a rod throw; added before the
 two-arm step's speed-ups of issue 25). Timings are not in it.
 
-When a change of behaviour is meant (a fidelity fix), write the file again and say why in
-the commit: ``UPDATE_GOLDEN=1 .venv/bin/python -m pytest -q tests/test_behaviour_unchanged.py``.
-The last bits depend on the libraries and on the SIMD kernels OpenBLAS picks for the CPU, so
-the file records them (`platform`) and the test is skipped, saying why, on another platform.
+The last bits depend on the libraries and on the SIMD kernels numpy and OpenBLAS pick for
+the CPU, so the file holds one entry per platform (`platform`: the libraries' versions and
+the CPU's SIMD features) and the test reads this platform's, or is skipped, saying why, on a
+platform it has none for. When a change of behaviour is meant (a fidelity fix), write the
+file again and say why in the commit:
+``UPDATE_GOLDEN=1 .venv/bin/python -m pytest -q tests/test_behaviour_unchanged.py`` keeps
+this platform's entry only (the others no longer hold). ``UPDATE_GOLDEN=add`` adds this
+platform's entry beside the others: only for a commit whose behaviour another entry's
+platform has just checked unchanged (name that commit in the commit message).
 """
 
 from __future__ import annotations
@@ -111,14 +116,29 @@ def current() -> dict[str, Any]:
     }
 
 
+def golden_entries() -> list[dict[str, Any]]:
+    """The golden file's entries, one per platform."""
+    return json.loads(GOLDEN.read_text())["platforms"]
+
+
+def write_golden(update: str) -> None:
+    """This platform's entry written: alone (``update`` "1": a change of behaviour meant)
+    or beside the other platforms' ("add": the behaviour checked unchanged on one of them)."""
+    if update not in ("1", "add"):
+        raise ValueError(f"UPDATE_GOLDEN must be 1 or add, got {update!r}")
+    others = [e for e in golden_entries() if e["platform"] != platform()] if update == "add" else []
+    GOLDEN.write_text(json.dumps({"platforms": [*others, current()]}, indent=1) + "\n")
+
+
 @pytest.fixture(scope="module")
 def golden() -> dict[str, Any]:
     if os.environ.get("UPDATE_GOLDEN"):
-        GOLDEN.write_text(json.dumps(current(), indent=1) + "\n")
-    values = json.loads(GOLDEN.read_text())
-    if values["platform"] != platform():
-        pytest.skip(f"golden bits from {values['platform']}, this is {platform()}")
-    return values
+        write_golden(os.environ["UPDATE_GOLDEN"])
+    entries = golden_entries()
+    for entry in entries:
+        if entry["platform"] == platform():
+            return entry
+    pytest.skip(f"golden bits for {[e['platform'] for e in entries]}, this is {platform()}")
 
 
 @pytest.mark.parametrize("name", sorted(CONTACT_TRIALS))
