@@ -105,18 +105,8 @@ def _catching_parts(n_throws: int, seed: int) -> dict[str, float]:
             owner = catching if where == "module" else owners[where]
             timers.append((owner, name, timed(getattr(owner, name), _adding(current, part))))
 
-        def timed_step(*args, step=controller.step, current=current, controller=controller):
-            current.clear()
-            catching_step = controller.phase is catching.Phase.CATCHING
-
-            def record(total: float) -> None:
-                if catching_step:
-                    parts = {part: current.get(part, 0.0) for part in CATCHING_PARTS}
-                    rows.append({**parts, "rest": total - sum(parts.values())})
-
-            return timed(step, record)(*args)
-
-        with replaced(*timers, (controller, "step", timed_step)):
+        step = _timed_by_parts(controller, current, rows)
+        with replaced(*timers, (controller, "step", step)):
             rig.run_throw(rig.random_throw())
     if not rows:
         raise RuntimeError("no catching step in the throws: nothing to break down")
@@ -124,6 +114,29 @@ def _catching_parts(n_throws: int, seed: int) -> dict[str, float]:
         f"catching_us_median_{part}": float(np.median([row[part] for row in rows]))
         for part in [*CATCHING_PARTS, "rest"]
     }
+
+
+def _timed_by_parts(
+    controller: Any, current: dict[str, float], rows: list[dict[str, float]]
+) -> Callable[..., Any]:
+    """``controller.step``, appending to ``rows`` each catching step's part µs (what the
+    part timers added to ``current`` during the step) and the rest of the step."""
+    catching_step = False  # whether the running step began in the catching phase
+
+    def record(total: float) -> None:
+        if catching_step:
+            parts = {part: current.get(part, 0.0) for part in CATCHING_PARTS}
+            rows.append({**parts, "rest": total - sum(parts.values())})
+
+    step = timed(controller.step, record)
+
+    def timed_step(*args: Any) -> Any:
+        nonlocal catching_step
+        current.clear()
+        catching_step = controller.phase is catching.Phase.CATCHING
+        return step(*args)
+
+    return timed_step
 
 
 def _adding(current: dict[str, float], part: str) -> Callable[[float], None]:

@@ -41,14 +41,23 @@ def timed(call: Callable[..., Result], record: Callable[[float], object]) -> Cal
 def replaced(*replacements: tuple[object, str, Any]) -> Iterator[None]:
     """Each (owner, attribute, value) set for the block, the originals restored after: a
     measurement harness's timers and recorders, never left behind."""
-    originals = [(owner, name, getattr(owner, name)) for owner, name, _ in replacements]
+    # An attribute the owner held itself is set back; one it found on its class (a method)
+    # is deleted, so that the class's is found again.
+    originals = [(owner, name, vars(owner).get(name, _ABSENT)) for owner, name, _ in replacements]
     for owner, name, value in replacements:
         setattr(owner, name, value)
     try:
         yield
     finally:
         for owner, name, original in reversed(originals):
-            setattr(owner, name, original)
+            if original is _ABSENT:
+                delattr(owner, name)
+            else:
+                setattr(owner, name, original)
+
+
+_ABSENT = object()
+"""`replaced`: an attribute the owner did not hold itself."""
 
 
 def physics_step_us(
@@ -98,9 +107,13 @@ def timed_steps(controller: object, phase: Callable[[], str]) -> PhaseTimes:
     step = controller.step  # type: ignore[attr-defined]
     times: PhaseTimes = []
 
+    started = ""  # the phase the running step began in
+    timed_step = timed(step, lambda us: times.append((started, us)))
+
     def labelled(*args, **kwargs):
-        current = phase()
-        return timed(step, lambda us: times.append((current, us)))(*args, **kwargs)
+        nonlocal started
+        started = phase()
+        return timed_step(*args, **kwargs)
 
     controller.step = labelled  # type: ignore[attr-defined]
     return times
