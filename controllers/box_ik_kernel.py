@@ -50,18 +50,50 @@ def selected_kernel() -> str:
 NEEDS_NUMBA = "the compiled IK kernel needs numba: pip install 'compliant-ds[fast]'"
 
 
-@functools.cache
-def compiled_box_ik() -> Callable:
-    """`_box_ik` compiled (numba is imported here, so the numpy path never loads it; the
-    machine code is cached in ``__pycache__`` after the first compilation, ~7 s)."""
+def jit(function: Callable) -> Callable:
+    """``function`` compiled by numba (``njit``, its machine code cached in ``__pycache__``),
+    or the error naming the optional dependency. numba is imported only here, so the numpy
+    path never loads it."""
     try:
         import numba
     except ImportError:
         raise ValueError(NEEDS_NUMBA) from None
-    global _cholesky_solve, _solve_box  # the compiled callers must see compiled callees
-    _cholesky_solve = numba.njit(cache=True)(_cholesky_solve)
-    _solve_box = numba.njit(cache=True)(_solve_box)
-    return numba.njit(cache=True)(_box_ik)
+    return numba.njit(cache=True)(function)
+
+
+@functools.cache
+def _compile_helpers() -> None:
+    """Rebinds this module's helpers to their compiled selves: the compiled callers must see
+    compiled callees."""
+    global _cholesky_factor, _cholesky_substitute, _cholesky_solve, _solve_box
+    _cholesky_factor = jit(_cholesky_factor)
+    _cholesky_substitute = jit(_cholesky_substitute)
+    _cholesky_solve = jit(_cholesky_solve)
+    _solve_box = jit(_solve_box)
+
+
+@functools.cache
+def compiled_box_ik() -> Callable:
+    """`_box_ik` compiled (the machine code is cached in ``__pycache__`` after the first
+    compilation, ~7 s)."""
+    _compile_helpers()
+    return jit(_box_ik)
+
+
+@functools.cache
+def _compiled_ik_map() -> Callable:
+    _compile_helpers()
+    return jit(_ik_map)
+
+
+def ik_map(jacobian: np.ndarray, task_weights: np.ndarray, damping: float) -> np.ndarray:
+    """`controllers.soft_catching.ik_map` in one compiled call: M = (λI + JᵀS²J)⁻¹JᵀS²
+    (n x m) by the Cholesky factorisation of `_box_ik`, the same map to rounding."""
+    jacobian = np.ascontiguousarray(jacobian, dtype=float)
+    out = np.empty((jacobian.shape[1], jacobian.shape[0]))
+    if not _compiled_ik_map()(jacobian, task_weights, float(damping), out):
+        raise ValueError("the IK's Hessian is not positive definite (damping must be > 0)")
+    return out
 
 
 def _box_ik(q, J, xi, S, damping, position_bounds, qd_min, qd_max, mu, start, has_start,
@@ -197,9 +229,40 @@ def _solve_box(H, g, lower, upper, start, has_start, max_iter, tol, x):
     return NOT_CONVERGED
 
 
+def _ik_map(jacobian, task_weights, damping, out):
+    """Writes (λI + JᵀS²J)⁻¹JᵀS² into ``out`` (n x m); False if not positive definite."""
+    m, n = jacobian.shape
+    hessian = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            total = damping if i == j else 0.0
+            for k in range(m):
+                total += jacobian[k, i] * (task_weights[k] * task_weights[k]) * jacobian[k, j]
+            hessian[i, j] = total
+    if not _cholesky_factor(hessian):
+        return False
+    column = np.empty(n)
+    for k in range(m):
+        for i in range(n):
+            column[i] = task_weights[k] * task_weights[k] * jacobian[k, i]
+        _cholesky_substitute(hessian, column)
+        for i in range(n):
+            out[i, k] = column[i]
+    return True
+
+
 def _cholesky_solve(matrix, rhs):
     """rhs ← matrix⁻¹ rhs by Cholesky (matrix is overwritten); False if not positive definite."""
-    n = rhs.shape[0]
+    if not _cholesky_factor(matrix):
+        return False
+    _cholesky_substitute(matrix, rhs)
+    return True
+
+
+def _cholesky_factor(matrix):
+    """The Cholesky factor L into the lower triangle of ``matrix``; False if not positive
+    definite."""
+    n = matrix.shape[0]
     for j in range(n):
         pivot = matrix[j, j]
         for k in range(j):
@@ -213,14 +276,19 @@ def _cholesky_solve(matrix, rhs):
             for k in range(j):
                 total -= matrix[i, k] * matrix[j, k]
             matrix[i, j] = total / pivot
+    return True
+
+
+def _cholesky_substitute(factor, rhs):
+    """rhs ← (L Lᵀ)⁻¹ rhs for the factor L of `_cholesky_factor`."""
+    n = rhs.shape[0]
     for i in range(n):  # L y = rhs
         total = rhs[i]
         for k in range(i):
-            total -= matrix[i, k] * rhs[k]
-        rhs[i] = total / matrix[i, i]
+            total -= factor[i, k] * rhs[k]
+        rhs[i] = total / factor[i, i]
     for i in range(n - 1, -1, -1):  # Lᵀ x = y
         total = rhs[i]
         for k in range(i + 1, n):
-            total -= matrix[k, i] * rhs[k]
-        rhs[i] = total / matrix[i, i]
-    return True
+            total -= factor[k, i] * rhs[k]
+        rhs[i] = total / factor[i, i]

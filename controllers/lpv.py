@@ -100,6 +100,13 @@ class GMMScheduling:
     def dim(self) -> int:
         return int(self.means.shape[1])
 
+    @property
+    def whitened(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(μ^k, W^kᵀ, c^k) with log(π^k N(z | μ^k, Σ^k)) = c^k - |(z - μ^k) W^kᵀ|²/2,
+        W^k = L^k⁻¹ for Σ^k = L^k L^kᵀ: the form `log_weighted_densities` evaluates, for
+        the compiled kernels (`controllers.softness_kernel`)."""
+        return self.means, self._whitening_t, self._log_norm
+
     def log_weighted_densities(self, z: np.ndarray) -> np.ndarray:
         """log(π^k N(z | μ^k, Σ^k)) for a batch z of shape (N, n): shape (N, K)."""
         # (K, N, n): every point whitened by every component, one batched matmul.
@@ -278,11 +285,11 @@ class SecondOrderLPV(_LPVBase):
     def scheduled_matrices(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A_1(θ) = Σθ^k A_1^k and A_2(θ) = Σθ^k A_2^k at one state (Eq. 3.3.3)."""
         d = self.dim
-        mixed = self.scheduling.weights(np.concatenate([x, xd])) @ self._stacked_modes
+        mixed = self.scheduling.weights(np.concatenate([x, xd])) @ self.stacked_modes
         return mixed[: d * d].reshape(d, d), mixed[d * d :].reshape(d, d)
 
     @functools.cached_property
-    def _stacked_modes(self) -> np.ndarray:
+    def stacked_modes(self) -> np.ndarray:
         """[vec A_1^k, vec A_2^k] per component, shape (K, 2D²): one product mixes both."""
         k = self.n_components
         return np.hstack([self.A1.reshape(k, -1), self.A2.reshape(k, -1)])

@@ -43,7 +43,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controllers import softness_kernel
+from controllers import box_ik_kernel, softness_kernel
 from controllers.lpv import SecondOrderLPV
 
 TABLE_3_5_GAMMA = 0.67  # the largest softness at interception in Table 3.5 (the ball)
@@ -117,9 +117,17 @@ class KinematicLimits(NamedTuple):
     acceleration_max: np.ndarray  # (m,)
 
 
-def ik_map(jacobian: np.ndarray, task_weights: np.ndarray, damping: float) -> np.ndarray:
+def ik_map(
+    jacobian: np.ndarray, task_weights: np.ndarray, damping: float, kernel: str = "numpy"
+) -> np.ndarray:
     """M with q̇ = M ξ̇^R: the unconstrained minimiser of the IK's objective
-    damping|q̇|²/2 + |S(Jq̇ - ξ̇^R)|²/2 (`controllers.velocity_ik`), (λI + JᵀS²J)⁻¹JᵀS²."""
+    damping|q̇|²/2 + |S(Jq̇ - ξ̇^R)|²/2 (`controllers.velocity_ik`), (λI + JᵀS²J)⁻¹JᵀS².
+    ``kernel`` "compiled": one numba call (`box_ik_kernel.ik_map`, the same map to
+    rounding)."""
+    if kernel == "compiled":
+        return box_ik_kernel.ik_map(jacobian, task_weights, damping)
+    if kernel != "numpy":
+        raise ValueError(f"kernel must be 'numpy' or 'compiled', got {kernel!r}")
     weighted = task_weights[:, None] ** 2 * jacobian
     hessian = damping * np.eye(jacobian.shape[1]) + jacobian.T @ weighted
     return np.linalg.solve(hessian, weighted.T)

@@ -7,8 +7,10 @@ rows lo <= c + dγ̈ <= hi of Alg-1-1, Alg-1-2 and each joint's Alg-1-6/7, each 
 interval, their intersection in the same order, and, when the joints' rows cannot all be
 met, the least largest relative violation (`ViolationLines`). Only rounding differs (sums in
 index order where numpy calls BLAS), so the numpy path stays the default and the reference,
-and the tests compare the two. The scheduled matrices A_1(θ), A_2(θ) come from the LPV
-model as on the numpy path, and the workspace search (Alg-1-8) stays in Python.
+and the tests compare the two. The scheduled matrices A_1(θ), A_2(θ) of Eq. 3.3.3 (the
+GMM's posteriors θ at [ξ, ξ̇/κ], Eq. 3.4.6, then κ²A_1, κA_2 for the speed factor κ of
+`SoftCatchingDS`) are computed in the same call; the workspace search (Alg-1-8) stays in
+Python.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from controllers.box_ik_kernel import NEEDS_NUMBA
+from controllers import gmm_kernel
+from controllers.box_ik_kernel import jit
 
 if TYPE_CHECKING:
     from controllers.soft_catching import (
@@ -36,14 +39,12 @@ CONSTANT_SLOPE = 1e-15
 
 @functools.cache
 def compiled_softness() -> Callable:
-    """`_softness` compiled (numba is imported here, so the numpy path never loads it)."""
-    try:
-        import numba
-    except ImportError:
-        raise ValueError(NEEDS_NUMBA) from None
-    global _least_violation  # the compiled caller must see a compiled callee
-    _least_violation = numba.njit(cache=True)(_least_violation)
-    return numba.njit(cache=True)(_softness)
+    """`_softness` compiled."""
+    global _least_violation, _scheduled_matrices  # the compiled caller sees compiled callees
+    gmm_kernel.compile_densities()
+    _least_violation = jit(_least_violation)
+    _scheduled_matrices = jit(_scheduled_matrices)
+    return jit(_softness)
 
 
 def rows_and_bounds(
@@ -59,12 +60,13 @@ def rows_and_bounds(
     """a, b of ξ̈[i+1] = a + bγ̈ and the fields of the rows' `SoftnessBounds` (lo, hi, the
     binding rows, whether the joints' rows were violated, the rows dropped), in one compiled
     call (the caller builds the bounds: this module does not import `soft_catching`)."""
-    a1, a2 = ds.matrices(xi, xi_dot)
+    means, whitening_t, log_norm = ds.model.scheduling.whitened
     dim, joints = xi.shape[0], limits.velocity_gain.shape[0]
     a, b = np.empty(dim), np.empty(dim)
     dropped = np.zeros(2 + 2 * joints, np.bool_)
     lo, hi, low_row, high_row, violated = compiled_softness()(
-        np.ascontiguousarray(a1), np.ascontiguousarray(a2), xi, xi_dot, obj.position,
+        means, whitening_t, log_norm, ds.model.stacked_modes, ds.speed_factor, xi, xi_dot,
+        obj.position,
         obj.velocity, obj.acceleration, float(gamma), float(gamma_dot), params.dt,
         params.gamma_min, params.gamma_max, params.upsilon, limits.velocity_gain,
         limits.velocity_offset, limits.velocity_low, limits.velocity_high,
@@ -75,13 +77,46 @@ def rows_and_bounds(
     return a, b, (lo, hi, low_row, high_row, violated, rows)
 
 
-def _softness(a1, a2, xi, xi_dot, p, v, acc, gamma, gamma_dot, dt, gamma_min, gamma_max,
-              upsilon, vel_gain, vel_offset, vel_low, vel_high, acc_gain, acc_offset,
-              acc_max, a, b, dropped):  # fmt: skip
+def _scheduled_matrices(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot):
+    """`SoftCatchingDS.matrices`: A_1(θ), A_2(θ) at [ξ, ξ̇/κ] (Eq. 3.3.3, θ the GMM's
+    posteriors of Eq. 3.4.6 from `gmm_kernel`), times κ² and κ."""
+    k_count, n = means.shape
+    dim = xi.shape[0]
+    z = np.empty(n)
+    for i in range(dim):
+        z[i], z[dim + i] = xi[i], xi_dot[i] / kappa
+    theta = np.empty(k_count)
+    gmm_kernel.log_weighted_densities(z, means, whitening_t, log_norm, theta)
+    top = -math.inf
+    for k in range(k_count):
+        top = max(top, theta[k])
+    total = 0.0
+    for k in range(k_count):
+        theta[k] = math.exp(theta[k] - top)
+        total += theta[k]
+    a1, a2 = np.zeros((dim, dim)), np.zeros((dim, dim))
+    for k in range(k_count):
+        weight = theta[k] / total
+        for i in range(dim):
+            for j in range(dim):
+                a1[i, j] += weight * stacked[k, i * dim + j]
+                a2[i, j] += weight * stacked[k, dim * dim + i * dim + j]
+    if kappa != 1.0:
+        for i in range(dim):
+            for j in range(dim):
+                a1[i, j] *= kappa * kappa
+                a2[i, j] *= kappa
+    return a1, a2
+
+
+def _softness(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot, p, v, acc, gamma,
+              gamma_dot, dt, gamma_min, gamma_max, upsilon, vel_gain, vel_offset, vel_low,
+              vel_high, acc_gain, acc_offset, acc_max, a, b, dropped):  # fmt: skip
     """Writes a, b and the dropped rows; returns (lo, hi, low_row, high_row, violated) with
     the row codes of `SoftnessBounds` (-1 no row, -2 γ̇ held)."""
     dim, joints = xi.shape[0], vel_gain.shape[0]
     n = 2 + 2 * joints
+    a1, a2 = _scheduled_matrices(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot)
     g_pred = gamma + gamma_dot * dt
     for i in range(dim):  # Eq. 3.3.5 at γ̈ = 0, and its slope in γ̈
         position_term = velocity_term = a1p = a2p = a2v = 0.0

@@ -21,7 +21,13 @@ the joint controller's authority for feedback and for disturbances the model doe
 
 from __future__ import annotations
 
+import functools
+import math
+from collections.abc import Callable
+
 import numpy as np
+
+from controllers.box_ik_kernel import jit
 
 ACCELERATION_SAFETY = 0.8
 """Share of the feasible box the controllers may plan with (ours: the remaining fifth of the
@@ -37,16 +43,27 @@ def acceleration_box(
     torque_limits: np.ndarray,
     safety: float = ACCELERATION_SAFETY,
     checked: bool = True,
+    kernel: str = "numpy",
 ) -> np.ndarray:
     """Half-widths a (rad/s², shape (n,)) of the box |q̈| ≤ a whose every corner needs torques
     within ``torque_limits`` under τ = M q̈ + b, times ``safety`` (see the module docstring).
 
     Zero on every joint when the bias alone exceeds a torque limit (no box is feasible).
-    ``checked=False`` skips the input checks: the joint controller's per-step call with the
-    model's own arrays (its shapes and signs fixed when the arm was built).
+    ``checked=False`` skips the array checks (about half the call's cost): the per-step
+    calls with the model's own arrays (`app.sim.robot.Arm`: shapes and signs fixed when the
+    arm was built, the state's finiteness checked by the simulation). ``kernel``
+    "compiled": one numba call (`_compiled_box`), the same box to rounding.
     """
+    if not 0.0 < safety <= 1.0:
+        raise ValueError(f"safety must be in (0, 1], got {safety}")
     if checked:
-        mass_matrix, bias, torque_limits = _checked(mass_matrix, bias, torque_limits, safety)
+        mass_matrix, bias, torque_limits = _checked(mass_matrix, bias, torque_limits)
+    if kernel == "compiled":
+        box = np.empty(torque_limits.shape[0])
+        _compiled_box()(np.ascontiguousarray(mass_matrix), bias, torque_limits, safety, box)
+        return box
+    if kernel != "numpy":
+        raise ValueError(f"kernel must be 'numpy' or 'compiled', got {kernel!r}")
     reserve = torque_limits - np.abs(bias)
     if float(reserve.min()) <= 0.0:
         return np.zeros_like(reserve)
@@ -62,8 +79,36 @@ def single_joint_bounds(mass_matrix: np.ndarray, reserve: np.ndarray) -> np.ndar
     return (reserve[:, None] / (np.abs(mass_matrix) + _NO_COUPLING)).min(axis=0)
 
 
+@functools.cache
+def _compiled_box() -> Callable:
+    return jit(_box)
+
+
+def _box(mass_matrix, bias, torque_limits, safety, box):
+    """Writes `acceleration_box`'s half-widths into ``box``, loop by loop."""
+    n = box.shape[0]
+    reserve = np.empty(n)
+    for i in range(n):
+        reserve[i] = torque_limits[i] - abs(bias[i])
+        if reserve[i] <= 0.0:  # the bias alone exceeds a limit: no box
+            box[:] = 0.0
+            return
+    for j in range(n):  # single_joint_bounds
+        box[j] = math.inf
+        for i in range(n):
+            box[j] = min(box[j], reserve[i] / (abs(mass_matrix[i, j]) + _NO_COUPLING))
+    scale = 1.0
+    for i in range(n):
+        load = 0.0
+        for j in range(n):
+            load += (abs(mass_matrix[i, j]) + _NO_COUPLING) * box[j]
+        scale = min(scale, reserve[i] / load)
+    for j in range(n):
+        box[j] *= safety * scale
+
+
 def _checked(
-    mass_matrix: np.ndarray, bias: np.ndarray, torque_limits: np.ndarray, safety: float
+    mass_matrix: np.ndarray, bias: np.ndarray, torque_limits: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     M = np.asarray(mass_matrix, dtype=float)
     b = np.asarray(bias, dtype=float)
@@ -75,6 +120,4 @@ def _checked(
         )
     if not (np.all(np.isfinite(M)) and np.all(np.isfinite(b)) and np.all(tau > 0)):
         raise ValueError("mass matrix and bias must be finite, torque limits positive")
-    if not 0.0 < safety <= 1.0:
-        raise ValueError(f"safety must be in (0, 1], got {safety}")
     return M, b, tau

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from controllers import gmm_kernel
 from controllers.lpv import GMMScheduling
 from controllers.lpv_learning import fit_scheduling
 
@@ -47,17 +48,23 @@ class WorkspaceModel:
         values = np.where(np.all(np.isfinite(batch), axis=1), values, -np.inf)
         return float(values[0]) if points.ndim == 1 else values
 
-    def contains(self, x: np.ndarray) -> np.ndarray | bool:
+    def contains(self, x: np.ndarray, kernel: str = "numpy") -> np.ndarray | bool:
         """δ <= p(ξ; θ^W) (Alg-1-8): True where ξ is a feasible position (never for a
-        non-finite one)."""
+        non-finite one). ``kernel`` "compiled" evaluates it in one numba call
+        (`controllers.gmm_kernel`: the same test to rounding)."""
         points = np.asarray(x, dtype=float)
         batch = points[None] if points.ndim == 1 else points
         if batch.ndim != 2 or batch.shape[1] != self.gmm.dim:
             raise ValueError(f"points must have {self.gmm.dim} coordinates, got {points.shape}")
-        # Σ_k π^k N_k / δ >= 1 without the log: the terms are bounded above (by the
-        # largest normaliser over δ), so nothing overflows; NaN compares False.
-        ratio = np.exp(self.gmm.log_weighted_densities(batch) - self.log_threshold).sum(axis=1)
-        inside = ratio >= 1.0
+        if kernel == "compiled":
+            inside = gmm_kernel.contains(self.gmm.whitened, self.log_threshold, batch)
+        elif kernel == "numpy":
+            # Σ_k π^k N_k / δ >= 1 without the log: the terms are bounded above (by the
+            # largest normaliser over δ), so nothing overflows; NaN compares False.
+            log_ratio = self.gmm.log_weighted_densities(batch) - self.log_threshold
+            inside = np.exp(log_ratio).sum(axis=1) >= 1.0
+        else:
+            raise ValueError(f"kernel must be 'numpy' or 'compiled', got {kernel!r}")
         return bool(inside[0]) if points.ndim == 1 else inside
 
     def save(self, path: str | os.PathLike[str]) -> None:

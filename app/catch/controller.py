@@ -198,7 +198,7 @@ class CatchingController:
         margin = self.ik.limits.margin
         self._q_low, self._q_high = arm.q_min + margin, arm.q_max - margin
         self.rng = rng
-        self._softness_kernel = selected_kernel()  # the softness step's, as the IK's
+        self._kernel = selected_kernel()  # of the IK map, the softness step, the workspace test
         self.capture = MotionCapture(self.params.capture, rng)
         self.predictor = BallisticPredictor(self.params.prediction)
         self.reset()
@@ -289,7 +289,9 @@ class CatchingController:
         self.telemetry = CatchTelemetry()
 
     def feasible(self, points: np.ndarray) -> np.ndarray:
-        return self.workspace.contains(np.atleast_2d(points) - self.base)
+        """Whether each hand position (N, 3; world) lies in the arm's workspace (Alg-1-8)."""
+        local = np.atleast_2d(points) - self.base
+        return self.workspace.contains(local, kernel=self._kernel)
 
     # -- one control step --------------------------------------------------------------------
     def step(
@@ -316,7 +318,7 @@ class CatchingController:
             self.telemetry.joint_speed_ratio = float(np.max(np.abs(qdot) / arm.qd_max))
             self._record(t, x, palm_velocity, obj_position, obj_velocity)
             return qdot
-        ik = ik_map(jac, self._task_weights, self.ik.weights.damping)
+        ik = ik_map(jac, self._task_weights, self.ik.weights.damping, self._kernel)
         low, high = joint_velocity_bounds(arm.q, self.ik.limits, self.ik.mu)
         omega = self._omega(R, ik[:, 3:], np.minimum(-low, high))
         if self.phase is Phase.CATCHING:
@@ -472,7 +474,7 @@ class CatchingController:
         )
         step = maximise_softness(
             self.ds, xi, xi_dot, obj, self.gamma, self.gamma_dot, limits, p.softness,
-            lambda local: self.feasible(local + origin), kernel=self._softness_kernel,
+            lambda local: self.feasible(local + origin), kernel=self._kernel,
         )  # fmt: skip
         self.gamma, self.gamma_dot = step.gamma, step.gamma_dot
         xi_ddot = step.xi_ddot

@@ -15,6 +15,7 @@ import numpy as np
 
 from app.sim.joint_control import JointController, JointControlMode
 from app.sim.robot_models import HAND_FINGERS
+from controllers.box_ik_kernel import selected_kernel
 from controllers.torque_limits import ACCELERATION_SAFETY, acceleration_box
 from controllers.velocity_ik import JointLimits
 
@@ -70,6 +71,7 @@ class Arm:
         self._jac = np.zeros((6, model.nv))
         self._jac_dot = np.zeros((6, model.nv))
         self._full_m = np.zeros((model.nv, model.nv))
+        self._kernel = selected_kernel()  # of the acceleration box
         self.joint_control = JointController(self.q, self.qd_max, self.torque_limits, joint_control)
 
     def limits(self, margin: float = 0.02) -> JointLimits:
@@ -152,8 +154,9 @@ class Arm:
         robot the motors carry gravity, so the box holds for it; the simulated links' gravity
         compensation (``gravcomp``) makes it conservative for the simulated actuators.
         """
+        bias = self.data.qfrc_bias[self.dof_adr]
         return acceleration_box(
-            self.mass_matrix(), self.data.qfrc_bias[self.dof_adr], self.torque_limits, safety
+            self.mass_matrix(), bias, self.torque_limits, safety, False, self._kernel
         )
 
     # -- commands --------------------------------------------------------------------------

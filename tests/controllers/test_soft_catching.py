@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from app.sim.learned_models import load_catching_ds
+from app.sim.learned_models import load_catching_ds, load_catching_workspace
 from controllers import lpv
 from controllers.fingers import FingerParams, closure_target, step_closure
 from controllers.soft_catching import (
@@ -198,23 +198,26 @@ def test_softness_step_is_the_solution_of_the_general_linear_program(catching_ds
 def test_compiled_softness_step_agrees_with_the_numpy_path(catching_ds, rng) -> None:
     """`controllers.softness_kernel`: the same γ̈ to rounding, the same binding constraint and
     dropped rows, where the rows can be met and where the arm's cannot, with the workspace
-    binding or not, and without joint rows."""
+    binding or not, without joint rows, and with the DS sped up (κ ≠ 1: the scheduled
+    matrices the kernel computes itself)."""
     params = SoftnessParams(upsilon=5.0)
     none = np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0)
     no_joints = KinematicLimits(*none, *none[:2], np.zeros(0))
+    faster = SoftCatchingDS(catching_ds.model, speed_factor=1.6)
     bindings = set()
     for i in range(300):
         xi, xi_dot, obj, gamma, gamma_dot, limits, radius = _random_problem(rng, catching_ds)
+        ds = faster if i % 4 == 1 else catching_ds
         if i % 20 == 0:
             limits = no_joints
         if i % 3 == 0:  # the workspace's edge through ξ[i+1] at γ̈ = 0: Alg-1-8 may bind
-            a = softness_rows(catching_ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params).a
+            a = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params).a
             radius = np.linalg.norm(xi + params.dt * (xi_dot + params.dt * a))
 
         def feasible(x, radius=radius):
             return np.linalg.norm(x, axis=-1) <= radius
 
-        problem = (catching_ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params, feasible)
+        problem = (ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params, feasible)
         reference = maximise_softness(*problem)
         compiled = maximise_softness(*problem, kernel="compiled")
         assert compiled.binding == reference.binding
@@ -224,6 +227,23 @@ def test_compiled_softness_step_agrees_with_the_numpy_path(catching_ds, rng) -> 
         bindings.add(reference.binding.split(" joint")[0].split(" (")[0])
         bindings.add("violated" if reference.binding.endswith("(violated)") else "met")
     assert {"alg-1-6", "alg-1-7", "workspace", "violated", "met"} <= bindings, bindings
+
+
+def test_compiled_ik_map_agrees_with_the_numpy_path(rng) -> None:
+    """`box_ik_kernel.ik_map`: the same map to rounding, near-singular Jacobians included;
+    no damping is refused."""
+    task = np.array([1.0] * 3 + [0.3] * 3)
+    for i in range(50):
+        jac = rng.uniform(-1.0, 1.0, (6, 7))
+        if i % 5 == 0:  # two rows almost parallel: the damping carries the Hessian
+            jac[1] = jac[0] + 1e-9
+        reference = ik_map(jac, task, 1e-3)
+        np.testing.assert_allclose(ik_map(jac, task, 1e-3, "compiled"), reference,
+                                   rtol=1e-7, atol=1e-9 * np.abs(reference).max())  # fmt: skip
+    with pytest.raises(ValueError, match="positive definite"):
+        ik_map(np.zeros((6, 7)), task, 0.0, "compiled")
+    with pytest.raises(ValueError, match="kernel must be"):
+        ik_map(jac, task, 1e-3, "fast")
 
 
 def test_ik_map_is_the_ik_solution_when_no_bound_is_active(rng) -> None:
@@ -347,6 +367,28 @@ def test_workspace_threshold_keeps_99_percent_of_its_points(rng) -> None:
     assert not model.contains(np.array([np.nan, 0.0, 0.5]))
     with pytest.raises(ValueError):
         fit_workspace(points[:, :2])
+
+
+def test_compiled_workspace_test_agrees_with_the_numpy_path(rng) -> None:
+    """`controllers.gmm_kernel`: the catching arm's workspace (Alg-1-8) gives the same answer
+    for points all around it, one point or a batch, and refuses the same bad input; the
+    log-likelihoods of the points it might disagree on lie within rounding of log δ."""
+    model = load_catching_workspace()
+    points = rng.uniform([-1.2, -1.2, -0.4], [1.2, 1.2, 1.6], size=(4000, 3))
+    points[:3] = [np.nan, 0.0, 0.5], [np.inf, 0.0, 0.5], [-np.inf, np.inf, 0.0]
+    compiled = model.contains(points, kernel="compiled")
+    with np.errstate(invalid="ignore"):  # inf - inf in the numpy path's matmul
+        reference = model.contains(points)
+    assert 0.1 < reference.mean() < 0.9  # both sides of the boundary are sampled
+    differing = np.flatnonzero(compiled != reference)
+    gap = np.abs(np.asarray(model.log_likelihood(points[differing])) - model.log_threshold)
+    assert np.all(gap < 1e-9), gap
+    assert not compiled[:3].any()
+    assert model.contains(points[10], kernel="compiled") is bool(reference[10])
+    with pytest.raises(ValueError, match="3 coordinates"):
+        model.contains(np.zeros((2, 2)), kernel="compiled")
+    with pytest.raises(ValueError, match="kernel must be"):
+        model.contains(points, kernel="fast")
 
 
 def test_fingers_close_as_the_object_arrives_in_about_a_tenth_and_reopen() -> None:

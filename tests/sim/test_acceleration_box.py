@@ -61,3 +61,20 @@ def test_bad_input_is_named():
         acceleration_box(np.eye(2), np.zeros(2), np.ones(2), safety=1.5)
     # A bias beyond a limit leaves no feasible box.
     assert np.all(acceleration_box(np.eye(2), np.array([0.0, 3.0]), np.ones(2)) == 0.0)
+
+
+def test_compiled_box_agrees_with_the_numpy_path(real_robot):
+    """`acceleration_box` with ``kernel="compiled"``: the same box to rounding at random
+    postures and velocities, and no box where the bias exceeds a limit."""
+    sim, rng = real_robot, np.random.default_rng(4)
+    arm = sim.arms[0]
+    for _ in range(12):
+        arm.set_state(rng.uniform(arm.q_min, arm.q_max), rng.uniform(-1, 1, 7) * arm.qd_max)
+        mujoco.mj_forward(sim.model, sim.data)
+        args = arm.mass_matrix(), sim.data.qfrc_bias[arm.dof_adr], arm.torque_limits
+        np.testing.assert_allclose(acceleration_box(*args, kernel="compiled"),
+                                   acceleration_box(*args), rtol=1e-12)  # fmt: skip
+    over = np.eye(2), np.array([0.0, 3.0]), np.ones(2)
+    assert np.all(acceleration_box(*over, kernel="compiled") == 0.0)
+    with pytest.raises(ValueError, match="kernel must be"):
+        acceleration_box(*over, kernel="fast")
