@@ -50,6 +50,13 @@ def selected_kernel() -> str:
 NEEDS_NUMBA = "the compiled IK kernel needs numba: pip install 'compliant-ds[fast]'"
 
 
+def checked_kernel(kernel: str) -> str:
+    """``kernel``, or the error naming the choices (every function with a ``kernel``)."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
+    return kernel
+
+
 def jit(function: Callable) -> Callable:
     """``function`` compiled by numba (``njit``, its machine code cached in ``__pycache__``),
     or the error naming the optional dependency. numba is imported only here, so the numpy
@@ -232,19 +239,20 @@ def _solve_box(H, g, lower, upper, start, has_start, max_iter, tol, x):
 def _ik_map(jacobian, task_weights, damping, out):
     """Writes (λI + JᵀS²J)⁻¹JᵀS² into ``out`` (n x m); False if not positive definite."""
     m, n = jacobian.shape
+    squared = task_weights * task_weights
     hessian = np.empty((n, n))
     for i in range(n):
         for j in range(n):
             total = damping if i == j else 0.0
             for k in range(m):
-                total += jacobian[k, i] * (task_weights[k] * task_weights[k]) * jacobian[k, j]
+                total += jacobian[k, i] * squared[k] * jacobian[k, j]
             hessian[i, j] = total
     if not _cholesky_factor(hessian):
         return False
     column = np.empty(n)
     for k in range(m):
         for i in range(n):
-            column[i] = task_weights[k] * task_weights[k] * jacobian[k, i]
+            column[i] = squared[k] * jacobian[k, i]
         _cholesky_substitute(hessian, column)
         for i in range(n):
             out[i, k] = column[i]

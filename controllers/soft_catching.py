@@ -124,10 +124,8 @@ def ik_map(
     damping|q̇|²/2 + |S(Jq̇ - ξ̇^R)|²/2 (`controllers.velocity_ik`), (λI + JᵀS²J)⁻¹JᵀS².
     ``kernel`` "compiled": one numba call (`box_ik_kernel.ik_map`, the same map to
     rounding)."""
-    if kernel == "compiled":
+    if box_ik_kernel.checked_kernel(kernel) == "compiled":
         return box_ik_kernel.ik_map(jacobian, task_weights, damping)
-    if kernel != "numpy":
-        raise ValueError(f"kernel must be 'numpy' or 'compiled', got {kernel!r}")
     weighted = task_weights[:, None] ** 2 * jacobian
     hessian = damping * np.eye(jacobian.shape[1]) + jacobian.T @ weighted
     return np.linalg.solve(hessian, weighted.T)
@@ -431,18 +429,16 @@ def maximise_softness(
     numba call (`controllers.softness_kernel`; the same answer to rounding), "numpy" by
     `softness_rows` and `softness_bounds`.
     """
-    if kernel == "compiled":
+    if box_ik_kernel.checked_kernel(kernel) == "compiled":
         a, b, fields = softness_kernel.rows_and_bounds(
             ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params
         )
         bounds = SoftnessBounds(*fields)
         n_rows = 2 + 2 * limits.velocity_gain.shape[0]
-    elif kernel == "numpy":
+    else:
         rows = softness_rows(ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
         a, b, n_rows = rows.a, rows.b, rows.c.size
         bounds = softness_bounds(rows, gamma_dot, params.dt)
-    else:
-        raise ValueError(f"kernel must be 'numpy' or 'compiled', got {kernel!r}")
     names = row_names(n_rows)
     lo, hi = bounds.lo, bounds.hi
     low_name = _binding_name(names, bounds.low_row, bounds.violated)

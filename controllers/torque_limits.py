@@ -27,7 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controllers.box_ik_kernel import jit
+from controllers.box_ik_kernel import checked_kernel, jit
 
 ACCELERATION_SAFETY = 0.8
 """Share of the feasible box the controllers may plan with (ours: the remaining fifth of the
@@ -58,12 +58,10 @@ def acceleration_box(
         raise ValueError(f"safety must be in (0, 1], got {safety}")
     if checked:
         mass_matrix, bias, torque_limits = _checked(mass_matrix, bias, torque_limits)
-    if kernel == "compiled":
+    if checked_kernel(kernel) == "compiled":
         box = np.empty(torque_limits.shape[0])
         _compiled_box()(np.ascontiguousarray(mass_matrix), bias, torque_limits, safety, box)
         return box
-    if kernel != "numpy":
-        raise ValueError(f"kernel must be 'numpy' or 'compiled', got {kernel!r}")
     reserve = torque_limits - np.abs(bias)
     if float(reserve.min()) <= 0.0:
         return np.zeros_like(reserve)

@@ -233,9 +233,7 @@ class VelocityIK:
             raise ValueError(f"solver must be 'auto' or 'proxsuite', got {solver!r}")
         self.solver = solver
         self.box_only = solver == "auto" and not self.n_in
-        self.kernel = kernel or box_ik_kernel.selected_kernel()
-        if self.kernel not in box_ik_kernel.KERNELS:
-            raise ValueError(f"kernel must be one of {box_ik_kernel.KERNELS}, got {kernel!r}")
+        self.kernel = box_ik_kernel.checked_kernel(kernel or box_ik_kernel.selected_kernel())
         # The kernel solves the box QP, the whole answer for box-only problems and, as on
         # the numpy path, whenever its solution meets every row (proxsuite otherwise).
         self._compiled = (

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from controllers import gmm_kernel
+from controllers.box_ik_kernel import checked_kernel
 from controllers.lpv import GMMScheduling
 from controllers.lpv_learning import fit_scheduling
 
@@ -56,15 +57,13 @@ class WorkspaceModel:
         batch = points[None] if points.ndim == 1 else points
         if batch.ndim != 2 or batch.shape[1] != self.gmm.dim:
             raise ValueError(f"points must have {self.gmm.dim} coordinates, got {points.shape}")
-        if kernel == "compiled":
+        if checked_kernel(kernel) == "compiled":
             inside = gmm_kernel.contains(self.gmm.whitened, self.log_threshold, batch)
-        elif kernel == "numpy":
+        else:
             # Σ_k π^k N_k / δ >= 1 without the log: the terms are bounded above (by the
             # largest normaliser over δ), so nothing overflows; NaN compares False.
             log_ratio = self.gmm.log_weighted_densities(batch) - self.log_threshold
             inside = np.exp(log_ratio).sum(axis=1) >= 1.0
-        else:
-            raise ValueError(f"kernel must be 'numpy' or 'compiled', got {kernel!r}")
         return bool(inside[0]) if points.ndim == 1 else inside
 
     def save(self, path: str | os.PathLike[str]) -> None:

@@ -156,7 +156,7 @@ class Arm:
         """
         bias = self.data.qfrc_bias[self.dof_adr]
         return acceleration_box(
-            self.mass_matrix(), bias, self.torque_limits, safety, False, self._kernel
+            self.mass_matrix(), bias, self.torque_limits, safety, checked=False, kernel=self._kernel
         )
 
     # -- commands --------------------------------------------------------------------------
