@@ -40,6 +40,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from controllers.box_ik_kernel import checked_kernel
 from controllers.lpv import SecondOrderLPV, StabilityCertificate, certify
 from controllers.soft_catching import SoftCatchingDS
 
@@ -176,11 +177,14 @@ def attractor_acceleration(
 class DualBehaviourDS:
     """Eq. 4.4.1 for one arm on a certified second-order LPV model A_i(θ)."""
 
-    def __init__(self, model: SecondOrderLPV, speed_factor: float = 1.0) -> None:
+    def __init__(
+        self, model: SecondOrderLPV, speed_factor: float = 1.0, kernel: str = "numpy"
+    ) -> None:
         if model.dim != 3:
             raise ValueError(f"the arm's DS lives in 3-D positions, the model has {model.dim}")
         self._scaled = SoftCatchingDS(model, speed_factor)
         self.model = model
+        self.kernel = checked_kernel(kernel)  # of the scheduling (`SoftCatchingDS.matrices`)
 
     @property
     def speed_factor(self) -> float:
@@ -188,7 +192,7 @@ class DualBehaviourDS:
 
     def matrices(self, error: np.ndarray, error_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A_1(θ), A_2(θ) (4.4.2) scheduled at the error e."""
-        return self._scaled.matrices(error, error_dot)
+        return self._scaled.matrices(error, error_dot, self.kernel)
 
     def acceleration(
         self,

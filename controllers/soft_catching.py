@@ -174,7 +174,13 @@ class SoftCatchingDS:
         self.model = model
         self.speed_factor = float(speed_factor)
 
-    def matrices(self, xi: np.ndarray, xi_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def matrices(
+        self, xi: np.ndarray, xi_dot: np.ndarray, kernel: str = "numpy"
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """A_1(θ), A_2(θ) at (ξ, ξ̇/κ), times κ² and κ; ``kernel`` "compiled": one numba call
+        (`softness_kernel.scheduled_matrices`, the same matrices to rounding)."""
+        if box_ik_kernel.checked_kernel(kernel) == "compiled":
+            return softness_kernel.scheduled_matrices(self, xi, xi_dot)
         k = self.speed_factor
         if k == 1.0:  # the model as learned: the scalings below would change no bit
             return self.model.scheduled_matrices(xi, xi_dot)

@@ -38,13 +38,31 @@ CONSTANT_SLOPE = 1e-15
 
 
 @functools.cache
+def compiled_scheduling() -> Callable:
+    """`_scheduled_matrices` compiled (also what the compiled softness step calls)."""
+    global _scheduled_matrices  # the compiled caller sees the compiled callee
+    gmm_kernel.compile_densities()
+    _scheduled_matrices = jit(_scheduled_matrices)
+    return _scheduled_matrices
+
+
+@functools.cache
 def compiled_softness() -> Callable:
     """`_softness` compiled."""
-    global _least_violation, _scheduled_matrices  # the compiled caller sees compiled callees
-    gmm_kernel.compile_densities()
+    global _least_violation  # the compiled caller sees compiled callees
+    compiled_scheduling()
     _least_violation = jit(_least_violation)
-    _scheduled_matrices = jit(_scheduled_matrices)
     return jit(_softness)
+
+
+def scheduled_matrices(
+    ds: SoftCatchingDS, xi: np.ndarray, xi_dot: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """`SoftCatchingDS.matrices` in one compiled call (the same matrices to rounding)."""
+    means, whitening_t, log_norm = ds.model.scheduling.whitened
+    return compiled_scheduling()(
+        means, whitening_t, log_norm, ds.model.stacked_modes, ds.speed_factor, xi, xi_dot
+    )
 
 
 def rows_and_bounds(

@@ -35,6 +35,7 @@ import numpy as np
 
 from app.dual.objects import MarkerMeasurement
 from app.sim.robot import Arm
+from controllers.box_ik_kernel import selected_kernel
 from controllers.dual_behaviour import (
     Allocation,
     Attractor,
@@ -343,7 +344,7 @@ class DualCoordinator:
 
     def _build(self) -> None:
         p = self.params
-        self.ds = DualBehaviourDS(self.model, p.speed_factor)
+        self.ds = DualBehaviourDS(self.model, p.speed_factor, selected_kernel())
         if p.motion == "thrown":
             self.predictor = BallisticPredictor(prediction_params(p.motion), GRAVITY)
         else:

@@ -192,3 +192,20 @@ def test_model_of_the_wrong_dimension_is_refused() -> None:
     planar = lpv.linear(A1=-np.eye(2), A2=-2 * np.eye(2))
     with pytest.raises(ValueError, match="3-D"):
         DualBehaviourDS(planar)
+
+
+@pytest.mark.parametrize("speed_factor", [1.0, 1.6])
+def test_compiled_scheduling_agrees_with_the_numpy_path(speed_factor: float) -> None:
+    """`softness_kernel.scheduled_matrices`: each arm's A_1(θ), A_2(θ) (4.4.2) to rounding,
+    near the attractor and far from it, also κ-fast; a kernel not offered is refused."""
+    rng = np.random.default_rng(3)
+    numpy_ds = DualBehaviourDS(MODEL, speed_factor)
+    compiled_ds = DualBehaviourDS(MODEL, speed_factor, kernel="compiled")
+    for scale in (1e-3, 0.1, 1.0):
+        for _ in range(50):
+            error, error_dot = rng.normal(0.0, scale, 3), rng.normal(0.0, scale, 3)
+            expected = numpy_ds.matrices(error, error_dot)
+            for got, want in zip(compiled_ds.matrices(error, error_dot), expected, strict=True):
+                np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+    with pytest.raises(ValueError, match="kernel must be one of"):
+        DualBehaviourDS(MODEL, kernel="fortran")
