@@ -19,7 +19,8 @@ Each 500 Hz step:
 4. the palm turns to face the incoming object: its normal is driven towards -v̂° at the
    intercept point by the first-order orientation DS ω = -k_R log(R R_dᵀ) (exponentially
    stable on SO(3) away from the antipodal set), saturated at max_angular_speed and so
-   that turning takes at most turning_share of any joint's speed bound;
+   that turning takes at most turning_share of any joint's speed bound
+   (`controllers.palm_turning`);
 5. the fingers close with the coupled DS of `controllers.fingers`;
 6. soft mode: the QP IK turns ẋ_d + k_p (x_d - x) and ω into joint velocities within the
    limits.
@@ -50,7 +51,8 @@ from controllers.box_ik_kernel import selected_kernel
 from controllers.fingers import FingerParams, step_closure
 from controllers.hard_catching import time_optimal_acceleration
 from controllers.lpv import SecondOrderLPV
-from controllers.so3 import aligning_rotation, rotation_error
+from controllers.palm_turning import turning_velocity
+from controllers.so3 import aligning_rotation
 from controllers.soft_catching import (
     ObjectState,
     SoftCatchingDS,
@@ -198,7 +200,8 @@ class CatchingController:
         margin = self.ik.limits.margin
         self._q_low, self._q_high = arm.q_min + margin, arm.q_max - margin
         self.rng = rng
-        self._kernel = selected_kernel()  # of the IK map, the softness step, the workspace test
+        # of the IK map, the softness step, the palm's turn, the workspace test
+        self._kernel = selected_kernel()
         self.capture = MotionCapture(self.params.capture, rng)
         self.predictor = BallisticPredictor(self.params.prediction)
         self.reset()
@@ -408,14 +411,10 @@ class CatchingController:
     def _omega(self, R: np.ndarray, turning: np.ndarray, qd_bound: np.ndarray) -> np.ndarray:
         """ω = -k_R log(R R_dᵀ), saturated at max_angular_speed and scaled down so that the
         joint velocities ``turning`` ω (the IK's map) use at most turning_share of each
-        joint's speed bound ``qd_bound``."""
+        joint's speed bound ``qd_bound`` (`controllers.palm_turning`)."""
         p = self.params
-        w = -p.orientation_gain * rotation_error(R, self.R_d)
-        speed = _norm(w)
-        if speed > p.max_angular_speed:
-            w = w * (p.max_angular_speed / speed)
-        share = float(np.max(np.abs(turning @ w) / np.maximum(qd_bound, 1e-9)))
-        return w * (p.turning_share / share) if share > p.turning_share else w
+        return turning_velocity(R, self.R_d, turning, qd_bound, p.orientation_gain,
+                                p.max_angular_speed, p.turning_share, self._kernel)  # fmt: skip
 
     def _hard_step(self, t: float, dt: float) -> np.ndarray:
         """Hard catching (Kim et al. 2014; `controllers.hard_catching`): every joint moves by
