@@ -1,6 +1,7 @@
 """A Gaussian mixture's log densities compiled with numba (issue 25): the workspace test of
-Alg-1-8 (thesis Eq. 3.2.1, `controllers.workspace.WorkspaceModel.contains`) and the LPV
-scheduling of Eq. 3.4.6 inside the compiled softness step (`controllers.softness_kernel`).
+Alg-1-8 (thesis Eq. 3.2.1, `controllers.workspace.WorkspaceModel.contains`, also inside the
+compiled softness step) and the LPV scheduling of Eq. 3.4.6 inside the compiled softness step
+(`controllers.softness_kernel`).
 
 The same arithmetic as `GMMScheduling.log_weighted_densities` on its whitened form
 (`GMMScheduling.whitened`): log(π^k N(z | μ^k, Σ^k)) = c^k - |(z - μ^k) W^kᵀ|²/2, one point at
@@ -36,12 +37,24 @@ def log_weighted_densities(z, means, whitening_t, log_norm, out):
         out[k] = log_norm[k] - 0.5 * distance
 
 
+def point_inside(z, means, whitening_t, log_norm, log_threshold):
+    """Σ_k π^k N(z | μ^k, Σ^k) >= δ for one point z (n,), as `WorkspaceModel.contains`: the
+    ratio to δ summed without the log (NaN compares False)."""
+    log_p = np.empty(means.shape[0])
+    log_weighted_densities(z, means, whitening_t, log_norm, log_p)
+    ratio = 0.0
+    for k in range(log_p.shape[0]):
+        ratio += math.exp(log_p[k] - log_threshold)
+    return ratio >= 1.0
+
+
 @functools.cache
 def compile_densities() -> None:
-    """Rebinds `log_weighted_densities` to its compiled self, for compiled callers here and
-    in `controllers.softness_kernel`."""
-    global log_weighted_densities
+    """Rebinds `log_weighted_densities` and `point_inside` to their compiled selves, for
+    compiled callers here and in `controllers.softness_kernel`."""
+    global log_weighted_densities, point_inside
     log_weighted_densities = jit(log_weighted_densities)
+    point_inside = jit(point_inside)
 
 
 @functools.cache
@@ -64,12 +77,6 @@ def contains(
 
 
 def _contains(points, means, whitening_t, log_norm, log_threshold, inside):
-    """Writes each row's feasibility into ``inside`` (as `WorkspaceModel.contains`: the
-    ratio to δ summed without the log; NaN compares False)."""
-    log_p = np.empty(means.shape[0])
+    """Writes each row's `point_inside` into ``inside``."""
     for r in range(points.shape[0]):
-        log_weighted_densities(points[r], means, whitening_t, log_norm, log_p)
-        ratio = 0.0
-        for k in range(log_p.shape[0]):
-            ratio += math.exp(log_p[k] - log_threshold)
-        inside[r] = ratio >= 1.0
+        inside[r] = point_inside(points[r], means, whitening_t, log_norm, log_threshold)

@@ -45,6 +45,7 @@ import numpy as np
 
 from controllers import box_ik_kernel, softness_kernel
 from controllers.lpv import SecondOrderLPV
+from controllers.workspace import WorkspaceRegion
 
 TABLE_3_5_GAMMA = 0.67  # the largest softness at interception in Table 3.5 (the ball)
 TABLE_3_5_FLIGHT_TIME = 0.32  # s from the first point to the intercept (ball and toy)
@@ -431,13 +432,16 @@ def maximise_softness(
     intersection (every row's γ̈ interval at once), then a line search for Alg-1-8.
 
     ``position_feasible`` tests hand positions (N, 3) in the intercept frame (Alg-1-8) and
-    returns N booleans. ``kernel`` "compiled" builds the rows and intersects them in one
-    numba call (`controllers.softness_kernel`; the same answer to rounding), "numpy" by
+    returns N booleans (a `WorkspaceRegion` does). ``kernel`` "compiled" builds the rows and
+    intersects them in one numba call (`controllers.softness_kernel`; the same answer to
+    rounding), with a `WorkspaceRegion` also its first workspace test, "numpy" by
     `softness_rows` and `softness_bounds`.
     """
+    inside_at_hi = None
     if box_ik_kernel.checked_kernel(kernel) == "compiled":
-        a, b, fields = softness_kernel.rows_and_bounds(
-            ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params
+        region = position_feasible if isinstance(position_feasible, WorkspaceRegion) else None
+        a, b, fields, inside_at_hi = softness_kernel.rows_and_bounds(
+            ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params, region
         )
         bounds = SoftnessBounds(*fields)
         n_rows = 2 + 2 * limits.velocity_gain.shape[0]
@@ -457,10 +461,9 @@ def maximise_softness(
     def positions(s: np.ndarray) -> np.ndarray:
         return xi + dt * (xi_dot + dt * (a + np.outer(s, b)))
 
-    if (
-        position_feasible is not None
-        and not position_feasible((xi + dt * (xi_dot + dt * (a + hi * b)))[None])[0]
-    ):
+    if inside_at_hi is None and position_feasible is not None:
+        inside_at_hi = position_feasible((xi + dt * (xi_dot + dt * (a + hi * b)))[None])[0]
+    if inside_at_hi is not None and not inside_at_hi:
         # ξ[i+1] moves along a line as γ̈ varies: scan it, then bisect above the largest
         # feasible sample (the workspace need not be convex along that line).
         samples = np.linspace(lo, hi, WORKSPACE_SAMPLES)

@@ -9,7 +9,8 @@ met, the least largest relative violation (`ViolationLines`). Only rounding diff
 index order where numpy calls BLAS), so the numpy path stays the default and the reference,
 and the tests compare the two. The scheduled matrices A_1(θ), A_2(θ) of Eq. 3.3.3 (the
 GMM's posteriors θ at [ξ, ξ̇/κ], Eq. 3.4.6, then κ²A_1, κA_2 for the speed factor κ of
-`SoftCatchingDS`) are computed in the same call; the workspace search (Alg-1-8) stays in
+`SoftCatchingDS`) are computed in the same call, and so is, for a `WorkspaceRegion`, the
+workspace test (Alg-1-8) of ξ[i+1] at the largest γ̈; the line search when it fails stays in
 Python.
 """
 
@@ -32,6 +33,7 @@ if TYPE_CHECKING:
         SoftCatchingDS,
         SoftnessParams,
     )
+    from controllers.workspace import WorkspaceRegion
 
 CONSTANT_SLOPE = 1e-15
 """|d| below this: the row does not depend on γ̈ (as `soft_catching._intervals`)."""
@@ -49,10 +51,18 @@ def compiled_scheduling() -> Callable:
 @functools.cache
 def compiled_softness() -> Callable:
     """`_softness` compiled."""
-    global _least_violation  # the compiled caller sees compiled callees
+    global _least_violation, _softness  # the compiled caller sees compiled callees
     compiled_scheduling()
     _least_violation = jit(_least_violation)
-    return jit(_softness)
+    _softness = jit(_softness)
+    return _softness
+
+
+@functools.cache
+def compiled_softness_in_region() -> Callable:
+    """`_softness_in_region` compiled."""
+    compiled_softness()
+    return jit(_softness_in_region)
 
 
 def scheduled_matrices(
@@ -74,25 +84,58 @@ def rows_and_bounds(
     gamma_dot: float,
     limits: KinematicLimits,
     params: SoftnessParams,
-) -> tuple[np.ndarray, np.ndarray, tuple[float, float, int, int, bool, tuple[int, ...]]]:
+    region: WorkspaceRegion | None = None,
+) -> tuple[
+    np.ndarray, np.ndarray, tuple[float, float, int, int, bool, tuple[int, ...]], bool | None
+]:
     """a, b of ξ̈[i+1] = a + bγ̈ and the fields of the rows' `SoftnessBounds` (lo, hi, the
     binding rows, whether the joints' rows were violated, the rows dropped), in one compiled
-    call (the caller builds the bounds: this module does not import `soft_catching`)."""
+    call (the caller builds the bounds: this module does not import `soft_catching`); with a
+    ``region``, whether ξ[i+1] at γ̈ = hi lies in it (Alg-1-8, tested in the same call), else
+    None."""
     means, whitening_t, log_norm = ds.model.scheduling.whitened
     dim, joints = xi.shape[0], limits.velocity_gain.shape[0]
     a, b = np.empty(dim), np.empty(dim)
     dropped = np.zeros(2 + 2 * joints, np.bool_)
-    lo, hi, low_row, high_row, violated = compiled_softness()(
+    arguments = (
         means, whitening_t, log_norm, ds.model.stacked_modes, ds.speed_factor, xi, xi_dot,
-        obj.position,
-        obj.velocity, obj.acceleration, float(gamma), float(gamma_dot), params.dt,
-        params.gamma_min, params.gamma_max, params.upsilon, limits.velocity_gain,
+        obj.position, obj.velocity, obj.acceleration, float(gamma), float(gamma_dot),
+        params.dt, params.gamma_min, params.gamma_max, params.upsilon, limits.velocity_gain,
         limits.velocity_offset, limits.velocity_low, limits.velocity_high,
         limits.acceleration_gain, limits.acceleration_offset, limits.acceleration_max,
         a, b, dropped,
     )  # fmt: skip
+    inside = None
+    if region is None:
+        lo, hi, low_row, high_row, violated = compiled_softness()(*arguments)
+    else:
+        ws_means, ws_whitening_t, ws_log_norm = region.model.gmm.whitened
+        lo, hi, low_row, high_row, violated, inside = compiled_softness_in_region()(
+            *arguments, ws_means, ws_whitening_t, ws_log_norm, region.model.log_threshold,
+            region.origin, region.base,
+        )  # fmt: skip
     rows = tuple(np.flatnonzero(dropped).tolist())
-    return a, b, (lo, hi, low_row, high_row, violated, rows)
+    return a, b, (lo, hi, low_row, high_row, violated, rows), inside
+
+
+def _softness_in_region(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot, p, v, acc,
+                        gamma, gamma_dot, dt, gamma_min, gamma_max, upsilon, vel_gain,
+                        vel_offset, vel_low, vel_high, acc_gain, acc_offset, acc_max, a, b,
+                        dropped, ws_means, ws_whitening_t, ws_log_norm, ws_log_threshold,
+                        origin, base):  # fmt: skip
+    """`_softness`, then whether ξ[i+1] = ξ + Δt(ξ̇ + Δt(a + hi b)) lies in the region
+    (`WorkspaceRegion`: ξ[i+1] + origin - base in the workspace, `gmm_kernel.point_inside`)."""
+    lo, hi, low_row, high_row, violated = _softness(
+        means, whitening_t, log_norm, stacked, kappa, xi, xi_dot, p, v, acc, gamma, gamma_dot,
+        dt, gamma_min, gamma_max, upsilon, vel_gain, vel_offset, vel_low, vel_high, acc_gain,
+        acc_offset, acc_max, a, b, dropped,
+    )  # fmt: skip
+    point = np.empty(xi.shape[0])
+    for i in range(xi.shape[0]):
+        point[i] = (xi[i] + dt * (xi_dot[i] + dt * (a[i] + hi * b[i])) + origin[i]) - base[i]
+    inside = gmm_kernel.point_inside(point, ws_means, ws_whitening_t, ws_log_norm,
+                                     ws_log_threshold)  # fmt: skip
+    return lo, hi, low_row, high_row, violated, inside
 
 
 def _scheduled_matrices(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot):

@@ -20,7 +20,6 @@ import numpy as np
 from controllers import gmm_kernel
 from controllers.box_ik_kernel import checked_kernel
 from controllers.lpv import GMMScheduling
-from controllers.lpv_learning import fit_scheduling
 
 FEASIBLE_FRACTION = 0.99
 
@@ -77,6 +76,22 @@ class WorkspaceModel:
         )
 
 
+@dataclasses.dataclass(frozen=True)
+class WorkspaceRegion:
+    """The workspace seen from another frame (Alg-1-8 in the intercept frame): a point ξ is
+    feasible when ξ + ``origin`` - ``base`` (the frame's origin and the arm's base, world
+    coordinates) is. Called on points (N, 3) it answers as `WorkspaceModel.contains`; the
+    compiled softness step (`controllers.softness_kernel`) also tests it in its own call."""
+
+    model: WorkspaceModel
+    origin: np.ndarray
+    base: np.ndarray
+    kernel: str = "numpy"
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        return self.model.contains((points + self.origin) - self.base, kernel=self.kernel)
+
+
 def fit_workspace(
     points: np.ndarray,
     n_components: int | None = None,
@@ -85,6 +100,8 @@ def fit_workspace(
     provenance: Mapping[str, Any] | None = None,
 ) -> WorkspaceModel:
     """EM (k-means start, K by BIC if not given) and the 1 % quantile of the likelihood."""
+    from controllers.lpv_learning import fit_scheduling  # scikit-learn: only to fit
+
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or points.shape[1] != 3 or not np.all(np.isfinite(points)):
         raise ValueError("workspace points must be a finite (N, 3) array")

@@ -63,7 +63,7 @@ from controllers.soft_catching import (
 )
 from controllers.trajectory_prediction import BallisticPredictor, Intercept, PredictionParams
 from controllers.velocity_ik import VelocityIK, joint_velocity_bounds
-from controllers.workspace import WorkspaceModel
+from controllers.workspace import WorkspaceModel, WorkspaceRegion
 
 Mode = Literal["soft", "hard"]
 
@@ -471,9 +471,10 @@ class CatchingController:
         limits = joint_space_limits(
             ik, arm.jacobian_dot()[:3], arm.qd, omega, qd_low, qd_high, arm.acceleration_box()
         )
+        region = WorkspaceRegion(self.workspace, origin, self.base, self._kernel)
         step = maximise_softness(
-            self.ds, xi, xi_dot, obj, self.gamma, self.gamma_dot, limits, p.softness,
-            lambda local: self.feasible(local + origin), kernel=self._kernel,
+            self.ds, xi, xi_dot, obj, self.gamma, self.gamma_dot, limits, p.softness, region,
+            kernel=self._kernel,
         )  # fmt: skip
         self.gamma, self.gamma_dot = step.gamma, step.gamma_dot
         xi_ddot = step.xi_ddot

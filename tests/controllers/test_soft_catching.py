@@ -25,7 +25,7 @@ from controllers.soft_catching import (
 )
 from controllers.trajectory_prediction import GRAVITY, BallisticPredictor, PredictionParams
 from controllers.velocity_ik import IKWeights, JointLimits, VelocityIK
-from controllers.workspace import fit_workspace
+from controllers.workspace import WorkspaceRegion, fit_workspace
 
 
 @pytest.fixture(scope="module")
@@ -227,6 +227,32 @@ def test_compiled_softness_step_agrees_with_the_numpy_path(catching_ds, rng) -> 
         bindings.add(reference.binding.split(" joint")[0].split(" (")[0])
         bindings.add("violated" if reference.binding.endswith("(violated)") else "met")
     assert {"alg-1-6", "alg-1-7", "workspace", "violated", "met"} <= bindings, bindings
+
+
+def test_compiled_softness_step_tests_a_workspace_region_in_its_call(catching_ds, rng) -> None:
+    """With a `WorkspaceRegion` (the arm's workspace seen from the intercept point) the
+    compiled step tests ξ[i+1] at the largest γ̈ in its own call: the same choice and binding
+    as the numpy path with the same region, the workspace binding or not."""
+    workspace = load_catching_workspace()
+    base = np.array([0.1, -0.2, 0.3])
+    params = SoftnessParams(upsilon=5.0)
+    bindings = set()
+    for _ in range(200):
+        xi, xi_dot, obj, gamma, gamma_dot, limits, _ = _random_problem(rng, catching_ds)
+        direction = rng.normal(size=3)
+        # intercept points inside the workspace and out to its edge, so Alg-1-8 may bind
+        centre = workspace.gmm.means[rng.integers(len(workspace.gmm.means))]
+        origin = base + centre + rng.uniform(0.0, 0.6) * direction / np.linalg.norm(direction)
+        problem = (catching_ds, xi, xi_dot, obj, gamma, gamma_dot, limits, params)
+        reference = maximise_softness(*problem, WorkspaceRegion(workspace, origin, base))
+        region = WorkspaceRegion(workspace, origin, base, "compiled")
+        compiled = maximise_softness(*problem, region, kernel="compiled")
+        assert compiled.binding == reference.binding
+        assert compiled.gamma_ddot == pytest.approx(reference.gamma_ddot, rel=1e-7, abs=1e-7)
+        points = rng.uniform(-1.0, 1.0, (5, 3))
+        np.testing.assert_array_equal(region(points), workspace.contains(points + origin - base))
+        bindings.add("workspace" if "workspace" in reference.binding else "rows")
+    assert bindings == {"workspace", "rows"}
 
 
 def test_compiled_ik_map_agrees_with_the_numpy_path(rng) -> None:
