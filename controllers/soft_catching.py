@@ -140,6 +140,7 @@ def joint_space_limits(
     qd_low: np.ndarray,
     qd_high: np.ndarray,
     qdd_max: np.ndarray,
+    kernel: str = "numpy",
 ) -> KinematicLimits:
     """The rows of Alg-1-6/7 for the generated motion ξ̇[i+1], ξ̈[i+1] with the palm turning
     at ω, through the IK map ``ik`` (m x 6, linear columns first): its joint velocities
@@ -151,13 +152,22 @@ def joint_space_limits(
     constrains ξ̇[i+1] and ξ̈[i+1]).
     """
     linear = ik[:, :3]
+    if box_ik_kernel.checked_kernel(kernel) == "compiled":
+        velocity_offset, acceleration_offset = softness_kernel.joint_offsets(
+            ik, jacobian_dot, qd, angular_velocity
+        )
+    else:
+        velocity_offset, acceleration_offset = (
+            ik[:, 3:] @ angular_velocity,
+            -linear @ (jacobian_dot @ qd),
+        )
     return KinematicLimits(
         linear,
-        ik[:, 3:] @ angular_velocity,
+        velocity_offset,
         np.asarray(qd_low, dtype=float),
         np.asarray(qd_high, dtype=float),
         linear,
-        -linear @ (jacobian_dot @ qd),
+        acceleration_offset,
         np.asarray(qdd_max, dtype=float),
     )
 

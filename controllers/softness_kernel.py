@@ -118,6 +118,37 @@ def rows_and_bounds(
     return a, b, (lo, hi, low_row, high_row, violated, rows), inside
 
 
+@functools.cache
+def compiled_joint_offsets() -> Callable:
+    """`_joint_offsets` compiled."""
+    return jit(_joint_offsets)
+
+
+def joint_offsets(
+    ik: np.ndarray, jacobian_dot: np.ndarray, qd: np.ndarray, angular_velocity: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The offsets of `soft_catching.joint_space_limits`' rows in one compiled call:
+    M_ang ω (Alg-1-6) and -M_lin J̇q̇ (Alg-1-7), the same to rounding."""
+    velocity_offset, acceleration_offset = np.empty(ik.shape[0]), np.empty(ik.shape[0])
+    compiled_joint_offsets()(ik, jacobian_dot, qd, angular_velocity, velocity_offset,
+                             acceleration_offset)  # fmt: skip
+    return velocity_offset, acceleration_offset
+
+
+def _joint_offsets(ik, jacobian_dot, qd, angular_velocity, velocity_offset, acceleration_offset):
+    dim = jacobian_dot.shape[0]
+    drift = np.zeros(dim)  # J̇q̇
+    for i in range(dim):
+        for j in range(qd.shape[0]):
+            drift[i] += jacobian_dot[i, j] * qd[j]
+    for k in range(ik.shape[0]):
+        turning = accelerating = 0.0
+        for i in range(dim):
+            turning += ik[k, dim + i] * angular_velocity[i]
+            accelerating += ik[k, i] * drift[i]
+        velocity_offset[k], acceleration_offset[k] = turning, -accelerating
+
+
 def _softness_in_region(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot, p, v, acc,
                         gamma, gamma_dot, dt, gamma_min, gamma_max, upsilon, vel_gain,
                         vel_offset, vel_low, vel_high, acc_gain, acc_offset, acc_max, a, b,

@@ -469,8 +469,9 @@ class CatchingController:
         xi, xi_dot = self.x_d - origin, self.v_d
         arm = self.arm
         limits = joint_space_limits(
-            ik, arm.jacobian_dot()[:3], arm.qd, omega, qd_low, qd_high, arm.acceleration_box()
-        )
+            ik, arm.jacobian_dot()[:3], arm.qd, omega, qd_low, qd_high, arm.acceleration_box(),
+            self._kernel,
+        )  # fmt: skip
         region = WorkspaceRegion(self.workspace, origin, self.base, self._kernel)
         step = maximise_softness(
             self.ds, xi, xi_dot, obj, self.gamma, self.gamma_dot, limits, p.softness, region,

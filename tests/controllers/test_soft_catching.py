@@ -255,6 +255,16 @@ def test_compiled_softness_step_tests_a_workspace_region_in_its_call(catching_ds
     assert bindings == {"workspace", "rows"}
 
 
+def test_compiled_joint_rows_agree_with_the_numpy_path(rng) -> None:
+    """`joint_space_limits` with ``kernel="compiled"``: the same rows to rounding."""
+    for _ in range(50):
+        args = (rng.uniform(-1, 1, (7, 6)), rng.uniform(-2, 2, (3, 7)), rng.uniform(-2, 2, 7),
+                rng.uniform(-5, 5, 3), -np.ones(7), np.ones(7), np.full(7, 40.0))  # fmt: skip
+        expected = joint_space_limits(*args)
+        for got, want in zip(joint_space_limits(*args, "compiled"), expected, strict=True):
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
 def test_compiled_ik_map_agrees_with_the_numpy_path(rng) -> None:
     """`box_ik_kernel.ik_map`: the same map to rounding, near-singular Jacobians included;
     no damping is refused."""
