@@ -1,7 +1,8 @@
 """A Gaussian mixture's log densities compiled with numba (issue 25): the workspace test of
 Alg-1-8 (thesis Eq. 3.2.1, `controllers.workspace.WorkspaceModel.contains`, also inside the
 compiled softness step) and the LPV scheduling of Eq. 3.4.6 inside the compiled softness step
-(`controllers.softness_kernel`).
+(`controllers.softness_kernel`), which the two-arm coordination's kernel uses too
+(`scheduled_matrices`).
 
 The same arithmetic as `GMMScheduling.log_weighted_densities` on its whitened form
 (`GMMScheduling.whitened`): log(π^k N(z | μ^k, Σ^k)) = c^k - |(z - μ^k) W^kᵀ|²/2, one point at
@@ -48,13 +49,47 @@ def point_inside(z, means, whitening_t, log_norm, log_threshold):
     return ratio >= 1.0
 
 
+def scheduled_matrices(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot):
+    """The LPV system's A_1(θ), A_2(θ) at [ξ, ξ̇/κ] (Eq. 3.4.7, θ the posteriors of Eq. 3.4.6
+    over the modes ``stacked``, `SecondOrderLPV.stacked_modes`), times κ² and κ: the
+    matrices of `SoftCatchingDS.matrices`."""
+    k_count, n = means.shape
+    dim = xi.shape[0]
+    z = np.empty(n)
+    for i in range(dim):
+        z[i], z[dim + i] = xi[i], xi_dot[i] / kappa
+    theta = np.empty(k_count)
+    log_weighted_densities(z, means, whitening_t, log_norm, theta)
+    top = -math.inf
+    for k in range(k_count):
+        top = max(top, theta[k])
+    total = 0.0
+    for k in range(k_count):
+        theta[k] = math.exp(theta[k] - top)
+        total += theta[k]
+    a1, a2 = np.zeros((dim, dim)), np.zeros((dim, dim))
+    for k in range(k_count):
+        weight = theta[k] / total
+        for i in range(dim):
+            for j in range(dim):
+                a1[i, j] += weight * stacked[k, i * dim + j]
+                a2[i, j] += weight * stacked[k, dim * dim + i * dim + j]
+    if kappa != 1.0:
+        for i in range(dim):
+            for j in range(dim):
+                a1[i, j] *= kappa * kappa
+                a2[i, j] *= kappa
+    return a1, a2
+
+
 @functools.cache
 def compile_densities() -> None:
-    """Rebinds `log_weighted_densities` and `point_inside` to their compiled selves, for
-    compiled callers here and in `controllers.softness_kernel`."""
-    global log_weighted_densities, point_inside
+    """Rebinds `log_weighted_densities`, `point_inside` and `scheduled_matrices` to their
+    compiled selves, for compiled callers here and in other modules' kernels."""
+    global log_weighted_densities, point_inside, scheduled_matrices
     log_weighted_densities = jit(log_weighted_densities)
     point_inside = jit(point_inside)
+    scheduled_matrices = jit(scheduled_matrices)
 
 
 @functools.cache

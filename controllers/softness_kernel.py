@@ -40,19 +40,10 @@ CONSTANT_SLOPE = 1e-15
 
 
 @functools.cache
-def compiled_scheduling() -> Callable:
-    """`_scheduled_matrices` compiled (also what the compiled softness step calls)."""
-    global _scheduled_matrices  # the compiled caller sees the compiled callee
-    gmm_kernel.compile_densities()
-    _scheduled_matrices = jit(_scheduled_matrices)
-    return _scheduled_matrices
-
-
-@functools.cache
 def compiled_softness() -> Callable:
     """`_softness` compiled."""
     global _least_violation, _softness  # the compiled caller sees compiled callees
-    compiled_scheduling()
+    gmm_kernel.compile_densities()
     _least_violation = jit(_least_violation)
     _softness = jit(_softness)
     return _softness
@@ -70,7 +61,8 @@ def scheduled_matrices(
 ) -> tuple[np.ndarray, np.ndarray]:
     """`SoftCatchingDS.matrices` in one compiled call (the same matrices to rounding)."""
     means, whitening_t, log_norm = ds.model.scheduling.whitened
-    return compiled_scheduling()(
+    gmm_kernel.compile_densities()
+    return gmm_kernel.scheduled_matrices(
         means, whitening_t, log_norm, ds.model.stacked_modes, ds.speed_factor, xi, xi_dot
     )
 
@@ -169,38 +161,6 @@ def _softness_in_region(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot
     return lo, hi, low_row, high_row, violated, inside
 
 
-def _scheduled_matrices(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot):
-    """`SoftCatchingDS.matrices`: A_1(θ), A_2(θ) at [ξ, ξ̇/κ] (Eq. 3.3.3, θ the GMM's
-    posteriors of Eq. 3.4.6 from `gmm_kernel`), times κ² and κ."""
-    k_count, n = means.shape
-    dim = xi.shape[0]
-    z = np.empty(n)
-    for i in range(dim):
-        z[i], z[dim + i] = xi[i], xi_dot[i] / kappa
-    theta = np.empty(k_count)
-    gmm_kernel.log_weighted_densities(z, means, whitening_t, log_norm, theta)
-    top = -math.inf
-    for k in range(k_count):
-        top = max(top, theta[k])
-    total = 0.0
-    for k in range(k_count):
-        theta[k] = math.exp(theta[k] - top)
-        total += theta[k]
-    a1, a2 = np.zeros((dim, dim)), np.zeros((dim, dim))
-    for k in range(k_count):
-        weight = theta[k] / total
-        for i in range(dim):
-            for j in range(dim):
-                a1[i, j] += weight * stacked[k, i * dim + j]
-                a2[i, j] += weight * stacked[k, dim * dim + i * dim + j]
-    if kappa != 1.0:
-        for i in range(dim):
-            for j in range(dim):
-                a1[i, j] *= kappa * kappa
-                a2[i, j] *= kappa
-    return a1, a2
-
-
 def _softness(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot, p, v, acc, gamma,
               gamma_dot, dt, gamma_min, gamma_max, upsilon, vel_gain, vel_offset, vel_low,
               vel_high, acc_gain, acc_offset, acc_max, a, b, dropped):  # fmt: skip
@@ -208,7 +168,7 @@ def _softness(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot, p, v, ac
     the row codes of `SoftnessBounds` (-1 no row, -2 γ̇ held)."""
     dim, joints = xi.shape[0], vel_gain.shape[0]
     n = 2 + 2 * joints
-    a1, a2 = _scheduled_matrices(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot)
+    a1, a2 = gmm_kernel.scheduled_matrices(means, whitening_t, log_norm, stacked, kappa, xi, xi_dot)
     g_pred = gamma + gamma_dot * dt
     for i in range(dim):  # Eq. 3.3.5 at γ̈ = 0, and its slope in γ̈
         position_term = velocity_term = a1p = a2p = a2v = 0.0

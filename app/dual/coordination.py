@@ -18,7 +18,7 @@ end-effector position, velocity and acceleration (ξ^R, ξ̇^R, ξ̈^R) for the 
    points to the arms.
 3. τ_i (4.4.7, or held), γ (4.4.14), U_i from the MEASURED arms (4.4.9), the virtual
    object (4.4.8) and both arms' DS (4.4.1) at their desired states; one semi-implicit
-   Euler step of every state.
+   Euler step of every state (`controllers.coordinated_arms`).
 
 Before any intercept exists the virtual object rests where it started (the hands' mean),
 its reaching points where the hands were (so held τ = 1 keeps the arms put until pushed,
@@ -36,14 +36,12 @@ import numpy as np
 from app.dual.objects import MarkerMeasurement
 from app.sim.robot import Arm
 from controllers.box_ik_kernel import selected_kernel
+from controllers.coordinated_arms import coordinated_step
 from controllers.dual_behaviour import (
     Allocation,
-    Attractor,
     DualBehaviourDS,
     SynchronisationAllocation,
     SynchronisationParams,
-    attractor_acceleration,
-    attractor_motion,
     coupling,
 )
 from controllers.joint_workspace import JointIntercept, JointWorkspace
@@ -57,7 +55,6 @@ from controllers.virtual_object import (
     ObjectMotion,
     VirtualObject,
     VirtualObjectParams,
-    interaction,
 )
 
 LEFT_INTERCEPT_M = 0.3
@@ -431,32 +428,16 @@ class DualCoordinator:
         offsets = self._offsets(intercept)
         origin = intercept.centre if intercept is not None else self.rest
         vo = self.virtual
-        # A_i(θ) scheduled once per arm, at the error of its desired state (4.4.1); U_i
-        # (4.4.9) is what the same DS does not explain of the measured motion. p_i and ṗ_i
-        # do not depend on ξ̈^V, which needs the U_i: p̈_i follows once 4.4.8 gave it.
-        scheduled, interactions, reaches, goals = [], [], [], []
-        for i, (arm, desired) in enumerate(zip(arms, self.desired, strict=True)):
-            reach = vo.position + offsets[i] - self.own_targets[i]  # ξ_i^V - ξ_i^d
-            goal = attractor_motion(self.own_targets[i], reach, vo.velocity, allocations[i])
-            matrices = self.ds.matrices(desired.position - goal[0], desired.velocity - goal[1])
-            scheduled.append(matrices)
-            interactions.append(
-                interaction(arm, goal, matrices, allocations[i], vo.velocity, reach)
-            )
-            reaches.append(reach)
-            goals.append(goal)
-        taus = [a.tau for a in allocations]
-        acc_v = vo.acceleration(origin, obj, coordination, taus, interactions)
-        commands = []
-        for i, desired in enumerate(self.desired):
-            goal = Attractor(
-                *goals[i], attractor_acceleration(reaches[i], vo.velocity, acc_v, allocations[i])
-            )
-            acc = self.ds.acceleration(desired.position, desired.velocity, goal, scheduled[i])
-            velocity = desired.velocity + dt * acc
-            commands.append(ArmCommand(desired.position + dt * velocity, velocity, acc))
+        step = coordinated_step(self.ds, vo, origin, obj, coordination, offsets,
+                                self.own_targets, allocations, self.desired, arms, dt,
+                                self.ds.kernel)  # fmt: skip
+        commands = [
+            ArmCommand(*state)
+            for state in zip(step.positions, step.velocities, step.accelerations, strict=True)
+        ]
         self.desired = commands
-        self._record(t, arms, fitted, allocations, coordination, offsets, goals, interactions)
+        self._record(t, arms, fitted, allocations, coordination, offsets, step)
+        acc_v = step.virtual_acceleration
         vo.step(acc_v, dt)
         if intercept is not None:
             if coupled:
@@ -545,9 +526,7 @@ class DualCoordinator:
             return self.hand_offsets
         return self.estimate.offsets[list(intercept.assignment)]
 
-    def _record(
-        self, t, arms, fitted, allocations, coordination, offsets, goals, interactions
-    ) -> None:
+    def _record(self, t, arms, fitted, allocations, coordination, offsets, step) -> None:
         tel, vo = self.telemetry, self.virtual
         tel.time = t
         tel.taus = (allocations[0].tau, allocations[1].tau)
@@ -555,8 +534,8 @@ class DualCoordinator:
         tel.virtual_position = vo.position.copy()
         tel.virtual_velocity = vo.velocity.copy()
         tel.offsets = offsets
-        tel.arm_attractors = [goal[0] for goal in goals]
-        tel.arm_interactions = interactions
+        tel.arm_attractors = step.attractors
+        tel.arm_interactions = step.interactions
         if fitted is not None and self.estimate.offsets is not None:
             tel.object_position = fitted[0]
             order = list(tel.intercept.assignment) if tel.intercept is not None else [0, 1]
