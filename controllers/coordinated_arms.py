@@ -9,9 +9,10 @@
 4. p̈_i (`dual_behaviour.attractor_acceleration`), ξ̈_i^R of Eq. 4.4.1 at the desired state,
    and one semi-implicit Euler step of it.
 
-``kernel`` "compiled" runs the same arithmetic in one numba call (the scheduling of
-`gmm_kernel.scheduled_matrices`; sums in index order where numpy calls BLAS, so only
-rounding differs); "numpy" is the reference, the functions named above in this order.
+With a `DualBehaviourDS` of kernel "compiled" the step runs the same arithmetic in one numba
+call (the scheduling of `gmm_kernel.scheduled_matrices`; sums in index order where numpy
+calls BLAS, so only rounding differs); "numpy" is the reference, the functions named above in
+this order.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers import gmm_kernel
-from controllers.box_ik_kernel import checked_kernel, jit
+from controllers.box_ik_kernel import jit
 from controllers.dual_behaviour import (
     Allocation,
     Attractor,
@@ -71,11 +72,11 @@ def coordinated_step(
     desired: Sequence[DesiredState],
     arms: Sequence[ArmMotion],
     dt: float,
-    kernel: str = "numpy",
 ) -> CoordinatedStep:
-    """The module's steps 1-4 for every arm; ``origin``: the intercept point (world), in
-    whose frame ``obj`` is; ``offsets``: o_i per arm; ``own_targets``: ξ_i^d per arm."""
-    if checked_kernel(kernel) == "compiled":
+    """The module's steps 1-4 for every arm, by ``ds``'s kernel; ``origin``: the intercept
+    point (world), in whose frame ``obj`` is; ``offsets``: o_i per arm; ``own_targets``:
+    ξ_i^d per arm."""
+    if ds.kernel == "compiled":
         return _compiled_step(ds, virtual, origin, obj, coordination, offsets, own_targets,
                               allocations, desired, arms, dt)  # fmt: skip
     # A_i(θ) scheduled once per arm, at the error of its desired state (4.4.1); U_i (4.4.9)

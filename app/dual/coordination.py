@@ -429,8 +429,7 @@ class DualCoordinator:
         origin = intercept.centre if intercept is not None else self.rest
         vo = self.virtual
         step = coordinated_step(self.ds, vo, origin, obj, coordination, offsets,
-                                self.own_targets, allocations, self.desired, arms, dt,
-                                self.ds.kernel)  # fmt: skip
+                                self.own_targets, allocations, self.desired, arms, dt)  # fmt: skip
         commands = [
             ArmCommand(*state)
             for state in zip(step.positions, step.velocities, step.accelerations, strict=True)

@@ -61,7 +61,7 @@ def test_arms_that_follow_their_ds_leave_the_virtual_object_on_its_own_law(kerne
             acc = p_ddot + a1 @ (state.position - p) + a2 @ (state.velocity - p_dot)
             arms.append(ArmMotion(state.position, state.velocity, acc))
         step = coordinated_step(ds, virtual, origin, obj, coord, offsets, targets, allocations,
-                                desired, arms, DT, kernel)  # fmt: skip
+                                desired, arms, DT)  # fmt: skip
         np.testing.assert_allclose(step.virtual_acceleration, own, rtol=1e-9, atol=1e-9)
         taus = np.array([a.tau for a in allocations])[:, None]
         np.testing.assert_allclose(step.interactions, taus * own, rtol=1e-9, atol=1e-9)
@@ -79,6 +79,6 @@ def test_compiled_step_agrees_with_the_numpy_path() -> None:
         for _ in range(100):
             problem = _problem(rng)
             expected = coordinated_step(numpy_ds, *problem, DT)
-            got = coordinated_step(compiled_ds, *problem, DT, kernel="compiled")
+            got = coordinated_step(compiled_ds, *problem, DT)
             for field, want, have in zip(expected._fields, expected, got, strict=True):
                 np.testing.assert_allclose(have, want, rtol=1e-9, atol=1e-10, err_msg=field)
